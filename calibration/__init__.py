@@ -1,0 +1,1 @@
+"""Rig calibration (ChArUco), rig files and live camera sources."""

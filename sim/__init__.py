@@ -1,0 +1,1 @@
+"""The simulated camera rig: tabletop scenes, a ray-casting renderer, data sets and a live rig."""

@@ -1,0 +1,1 @@
+"""Cameras, rays, rig files and the world <-> model-unit mapping."""
