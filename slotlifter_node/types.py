@@ -109,3 +109,22 @@ class RenderOutput:
     opacity: Tensor
     slot_probs: Tensor
     coarse: "RenderOutput | None" = None
+
+
+@dataclass(frozen=True)
+class LocalityBox:
+    """The locality constraint's box (model units): points outside it may be mapped only to the
+    empty slot (0) or the background slot (1), so slot 1 learns the background (uORF).
+
+    half_extent: the box is |x|, |y|, |z| <= half_extent (the paper: 0.64 on the uORF data).
+    floor: optional lowest height inside the box. On a tabletop, a floor just above the table top
+        puts the table itself outside, so the background slot owns it from the first step.
+    """
+
+    half_extent: float
+    floor: float | None = None
+
+    def outside(self, points: Tensor) -> Tensor:
+        """points [..., 3] -> [...] bool, True outside the box."""
+        beyond = (points.abs() > self.half_extent).any(dim=-1)
+        return beyond if self.floor is None else beyond | (points[..., 2] < self.floor)

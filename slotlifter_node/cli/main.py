@@ -15,6 +15,13 @@ import sys
 # subcommand module names, in the order `--help` lists them
 SUBCOMMANDS = (
     "model_info",
+    "calibrate",
+    "train",
+    "evaluate",
+    "sim",
+    "replay",
+    "launch",
+    "demo",
 )
 
 

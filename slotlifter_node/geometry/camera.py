@@ -133,7 +133,8 @@ def _undistort(xy: np.ndarray, dist: np.ndarray) -> np.ndarray:
     import cv2
 
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
-    undistorted = cv2.undistortPointsIter(xy.reshape(-1, 1, 2), np.eye(3), dist, None, None, criteria)
+    # OpenCV 5 folded undistortPointsIter into undistortPoints (criteria after dst, R, P)
+    undistorted = cv2.undistortPoints(xy.reshape(-1, 1, 2), np.eye(3), dist, None, None, None, criteria)
     return undistorted.reshape(-1, 2)
 
 

@@ -1,0 +1,340 @@
+"""Perception quality and latency against simulator ground truth: SlotLifter vs RANSAC + DBSCAN.
+
+    python benchmarks/perception_quality.py [--checkpoint models/tabletop-small.pt] [--scenes 12]
+
+On held-out simulated scenes (seeds no training set uses) it scores both methods per object:
+3D F-score at 1 and 2 cm and Chamfer distance against the visible ground-truth surface, mask IoU
+per camera after Hungarian matching, and the UOIS overlap precision/recall/F-measure with the
+share of objects at F >= 0.75; separately for scenes with touching objects. Then id switches
+over a live-rig sequence (a pick, a move, an add) and the latency per 4-camera frame set at two
+render resolutions. The baseline sees ground-truth depth; SlotLifter sees only RGB.
+Writes `benchmarks/results/perception_quality.md` (with the command that made it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import statistics
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+import torch
+import trimesh
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+from tqdm import tqdm
+
+from slotlifter_node.frames import CameraFrame, FrameSet, SceneObjects
+from slotlifter_node.geometry.rig import Rig, load_rig
+from slotlifter_node.model.presets import PRESETS
+from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.perception import Perception, PerceptionConfig
+from slotlifter_node.perception.baseline import BaselineConfig, ClusteringBaseline
+from slotlifter_node.perception.clouds import points_from_z_depth, voxel_groups
+from slotlifter_node.perception.rendering import SurfaceSampling
+from slotlifter_node.training.checkpoint import load_checkpoint
+from slotlifter_sim.live import LiveRigConfig, LiveSimRig
+from slotlifter_sim.renderer import SceneRenderer
+from slotlifter_sim.scenes import make_scene
+from slotlifter_sim.generate import scene_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+HELD_OUT_DATASET_SEED = 90_210  # training sets use small dataset seeds (0 by default)
+TOUCH_DISTANCE = 0.002  # metres: meshes closer than this touch
+GT_VOXEL = 0.002  # metres: ground-truth surface points are thinned to this spacing
+F_THRESHOLDS = (0.01, 0.02)
+
+
+@dataclass(frozen=True, eq=False)
+class SceneTruth:
+    """instance: camera -> (H, W) ids (0 background); surfaces: object id -> (N, 3) visible points."""
+
+    instance: dict[str, np.ndarray]
+    surfaces: dict[int, np.ndarray]
+    touching: bool
+
+
+@dataclass(frozen=True)
+class ObjectScore:
+    """One ground-truth object's scores (0 and NaN Chamfer when nothing matched it)."""
+
+    f_scores: tuple[float, ...]
+    chamfer_mm: float
+    mask_f: float
+    mask_iou: dict[str, float]
+
+
+@dataclass(frozen=True)
+class SceneScore:
+    touching: bool
+    objects: tuple[ObjectScore, ...]
+    matched_pixels: int
+    predicted_pixels: int
+    true_pixels: int
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    torch.set_flush_denormal(True)
+    o3d.utility.random.seed(0)
+    model, preset, trained = load_model(args.checkpoint)
+    rig = load_rig(args.rig).resized(args.size, args.size)
+    config = PerceptionConfig(render_size=(args.render_size, args.render_size))
+    methods = {
+        "SlotLifter": lambda: Perception(model, preset, config, rig),
+        "RANSAC+DBSCAN (GT depth)": lambda: ClusteringBaseline(BaselineConfig(), rig.scene_box),
+    }
+    quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in methods.items()}
+    # warm start is judged on the live sequence, where consecutive frame sets are alike
+    methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
+    live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name) for name, make in methods.items()}
+    sampling_modes = {"one pass": None, f"surface-guided, {args.fine_points} fine points": SurfaceSampling(args.fine_points)}
+    latency = {
+        (size, mode): measure_latency(Perception(model, preset, PerceptionConfig(render_size=(size, size), surface_sampling=sampling), rig), rig, args.latency_repeats)
+        for size in args.latency_sizes
+        for mode, sampling in sampling_modes.items()
+    }
+    report = format_report(args, trained, quality, live, latency)
+    print(report)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(report)
+    return 0
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", type=Path, default=ROOT / "models" / "tabletop-small.pt", help="model to evaluate; absent = untrained (flagged loudly)")
+    parser.add_argument("--rig", type=Path, default=ROOT / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
+    parser.add_argument("--scenes", type=int, default=12, help="held-out scenes to score")
+    parser.add_argument("--size", type=int, default=128, help="native image size the simulated cameras deliver")
+    parser.add_argument("--render-size", type=int, default=64, help="SlotLifter render resolution for the quality runs")
+    parser.add_argument("--live-frame-sets", type=int, default=50, help="length of the live-rig sequence (pick, move, add)")
+    parser.add_argument("--latency-repeats", type=int, default=3)
+    parser.add_argument("--latency-sizes", type=int, nargs="+", default=[64, 128], help="render resolutions to time")
+    parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the surface-guided fine pass")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
+    args = parser.parse_args(argv)
+    args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
+    return args
+
+
+def load_model(checkpoint: Path) -> tuple[SlotLifter, object, bool]:
+    if checkpoint.is_file():
+        model, preset, _ = load_checkpoint(checkpoint)
+        return model, preset, True
+    print(f"WARNING: {checkpoint} not found: scoring a freshly initialised, UNTRAINED model", file=sys.stderr)
+    torch.manual_seed(0)
+    preset = PRESETS["tabletop-small"]
+    return SlotLifter(preset.model), preset, False
+
+
+# ---- ground truth ---------------------------------------------------------------------------
+
+
+def held_out_frame_set(index: int, rig: Rig) -> tuple[FrameSet, SceneTruth]:
+    scene = make_scene(scene_seed(HELD_OUT_DATASET_SEED, index))
+    renderer = SceneRenderer(scene)
+    frames, instance = {}, {}
+    for camera in rig.cameras:
+        view = renderer.render(camera)
+        frames[camera.name] = CameraFrame(view.rgb, camera, 0, view.depth)
+        instance[camera.name] = view.instance
+    frame_set = FrameSet(frames, rig.camera_names, 0, index, rig.frame_id)
+    return frame_set, SceneTruth(instance, visible_surfaces(frame_set, instance), touching([o.world_mesh() for o in scene.objects]))
+
+
+def visible_surfaces(frame_set: FrameSet, instance: dict[str, np.ndarray]) -> dict[int, np.ndarray]:
+    """Object id -> the ground-truth depth of every camera back-projected onto it, thinned."""
+    points, ids = [], []
+    for name, frame in frame_set.frames.items():
+        camera_points, valid = points_from_z_depth(frame.camera, frame.depth)
+        labels = instance[name].reshape(-1)
+        keep = valid & (labels > 0)
+        points.append(camera_points[keep])
+        ids.append(labels[keep])
+    points, ids = np.concatenate(points), np.concatenate(ids)
+    return {int(i): voxel_groups(points[ids == i], GT_VOXEL)[0] for i in np.unique(ids)}
+
+
+def touching(meshes: list[trimesh.Trimesh]) -> bool:
+    if len(meshes) < 2:
+        return False
+    manager = trimesh.collision.CollisionManager()
+    for index, mesh in enumerate(meshes):
+        manager.add_object(str(index), mesh)
+    return manager.min_distance_internal() < TOUCH_DISTANCE
+
+
+# ---- scoring --------------------------------------------------------------------------------
+
+
+def score_held_out_scenes(method, rig: Rig, count: int, name: str) -> list[SceneScore]:
+    scores = []
+    for index in tqdm(range(count), desc=f"{name}: held-out scenes", file=sys.stderr):
+        frame_set, truth = held_out_frame_set(index, rig)
+        scores.append(score_scene(method.process(frame_set), truth))
+    return scores
+
+
+def match_to_truth(result: SceneObjects, instance: dict[str, np.ndarray]) -> tuple[dict[int, int], np.ndarray, list[int]]:
+    """Hungarian matching on the pixel F-measure over all cameras.
+
+    Returns truth id -> index into result.objects, the (truth x predicted) overlap counts, and the truth ids.
+    """
+    truth_ids = sorted({int(i) for labels in instance.values() for i in np.unique(labels) if i > 0})
+    overlap = np.zeros((len(truth_ids), len(result.objects)))
+    for name, labels in instance.items():
+        for column, obj in enumerate(result.objects):
+            hits = np.bincount(labels[obj.masks[name]], minlength=256)
+            overlap[:, column] += hits[truth_ids]
+    true_sizes = np.array([sum((labels == i).sum() for labels in instance.values()) for i in truth_ids])
+    predicted_sizes = np.array([sum(mask.sum() for mask in obj.masks.values()) for obj in result.objects])
+    f_measure = 2 * overlap / np.maximum(true_sizes[:, None] + predicted_sizes[None, :], 1)
+    rows, cols = linear_sum_assignment(-f_measure) if overlap.size else ([], [])
+    matches = {truth_ids[r]: c for r, c in zip(rows, cols) if overlap[r, c] > 0}
+    return matches, overlap, truth_ids
+
+
+def score_scene(result: SceneObjects, truth: SceneTruth) -> SceneScore:
+    matches, overlap, truth_ids = match_to_truth(result, truth.instance)
+    objects = []
+    for row, truth_id in enumerate(truth_ids):
+        column = matches.get(truth_id)
+        obj = None if column is None else result.objects[column]
+        objects.append(score_object(obj, truth_id, truth, overlap[row, column] if obj is not None else 0.0))
+    matched = sum(overlap[truth_ids.index(t), c] for t, c in matches.items())
+    predicted = sum(int(mask.sum()) for obj in result.objects for mask in obj.masks.values())
+    true_pixels = sum(int((labels > 0).sum()) for labels in truth.instance.values())
+    return SceneScore(truth.touching, tuple(objects), int(matched), predicted, true_pixels)
+
+
+def score_object(obj, truth_id: int, truth: SceneTruth, shared_pixels: float) -> ObjectScore:
+    if obj is None or len(obj.points) == 0 or truth_id not in truth.surfaces:
+        visible_in = [name for name, labels in truth.instance.items() if (labels == truth_id).any()]
+        return ObjectScore(tuple(0.0 for _ in F_THRESHOLDS), math.nan, 0.0, {name: 0.0 for name in visible_in})
+    surface = truth.surfaces[truth_id]
+    to_truth = cKDTree(surface).query(obj.points)[0]
+    to_prediction = cKDTree(obj.points).query(surface)[0]
+    f_scores = tuple(_f_measure(np.mean(to_truth < t), np.mean(to_prediction < t)) for t in F_THRESHOLDS)
+    chamfer_mm = 1000 * (to_truth.mean() + to_prediction.mean()) / 2
+    true_pixels = sum((labels == truth_id).sum() for labels in truth.instance.values())
+    predicted_pixels = sum(mask.sum() for mask in obj.masks.values())
+    mask_iou = {}
+    for name, labels in truth.instance.items():
+        expected, mask = labels == truth_id, obj.masks[name]
+        union = (expected | mask).sum()
+        if expected.any():
+            mask_iou[name] = float((expected & mask).sum() / union)
+    return ObjectScore(f_scores, float(chamfer_mm), 2 * shared_pixels / max(true_pixels + predicted_pixels, 1), mask_iou)
+
+
+def _f_measure(precision: float, recall: float) -> float:
+    return 0.0 if precision + recall == 0 else float(2 * precision * recall / (precision + recall))
+
+
+# ---- ids over time and latency --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LiveScore:
+    """id_switches: times a ground-truth object's matched track id differed from its last one."""
+
+    id_switches: int
+    scenes: tuple[SceneScore, ...]
+
+
+def run_live_sequence(method, rig: Rig, frame_sets: int, name: str) -> LiveScore:
+    live = LiveSimRig(rig, LiveRigConfig(realtime=False, seed=HELD_OUT_DATASET_SEED, frame_sets_per_change=max(1, frame_sets // 3)))
+    last_id: dict[int, int] = {}
+    switches, scores = 0, []
+    for frame_set, _ in zip(live, tqdm(range(frame_sets), desc=f"{name}: live rig", file=sys.stderr)):
+        result = method.process(frame_set)
+        truth = live.truth(frame_set.sequence)
+        matches, _, _ = match_to_truth(result, truth.instance)
+        for truth_id, column in matches.items():
+            track_id = result.objects[column].track_id
+            switches += truth_id in last_id and last_id[truth_id] != track_id
+            last_id[truth_id] = track_id
+        scene_truth = SceneTruth(truth.instance, visible_surfaces(frame_set, truth.instance), touching=False)
+        scores.append(score_scene(result, scene_truth))
+    return LiveScore(switches, tuple(scores))
+
+
+def measure_latency(perception: Perception, rig: Rig, repeats: int) -> dict[str, float]:
+    """Median seconds per stage for one 4-camera frame set (after one warm-up run)."""
+    frame_set, _ = held_out_frame_set(0, rig)
+    runs = [perception.process(frame_set).timings for _ in tqdm(range(repeats + 1), desc="latency", file=sys.stderr)][1:]
+    return {stage: statistics.median(run[stage] for run in runs) for stage in runs[0]}
+
+
+# ---- report ---------------------------------------------------------------------------------
+
+
+def summarise(scores: list[SceneScore]) -> list[str]:
+    objects = [o for s in scores for o in s.objects]
+    if not objects:
+        return ["0"] + ["-"] * 8
+    matched = sum(s.matched_pixels for s in scores)
+    precision = matched / max(sum(s.predicted_pixels for s in scores), 1)
+    recall = matched / max(sum(s.true_pixels for s in scores), 1)
+    chamfer = [o.chamfer_mm for o in objects if not math.isnan(o.chamfer_mm)]
+    ious = [v for o in objects for v in o.mask_iou.values()]
+    return [
+        str(len(objects)),
+        *(f"{np.mean([o.f_scores[i] for o in objects]):.3f}" for i in range(len(F_THRESHOLDS))),
+        f"{np.median(chamfer):.1f}" if chamfer else "-",
+        f"{np.mean(ious):.3f}",
+        f"{precision:.3f}",
+        f"{recall:.3f}",
+        f"{_f_measure(precision, recall):.3f}",
+        f"{100 * np.mean([o.mask_f >= 0.75 for o in objects]):.0f} %",
+    ]
+
+
+def per_camera_iou(scores: list[SceneScore]) -> dict[str, float]:
+    values: dict[str, list[float]] = {}
+    for o in (o for s in scores for o in s.objects):
+        for name, iou in o.mask_iou.items():
+            values.setdefault(name, []).append(iou)
+    return {name: float(np.mean(v)) for name, v in sorted(values.items())}
+
+
+def format_report(args, trained: bool, quality, live, latency) -> str:
+    lines = ["# Perception quality and latency", "", f"Made by: `{args.command}`", ""]
+    if not trained:
+        lines += [f"> **UNTRAINED MODEL**: `{args.checkpoint}` does not exist, so the SlotLifter rows score a freshly", "> initialised network. They show that the pipeline runs, not how well it segments.", ""]
+    lines += [
+        f"{args.scenes} held-out simulated scenes (dataset seed {HELD_OUT_DATASET_SEED}), rig `{args.rig.name}` at {args.size}x{args.size},",
+        f"SlotLifter rendered at {args.render_size}x{args.render_size}. Per ground-truth object; unmatched objects score 0.",
+        "F@1cm/F@2cm: 3D F-score against the visible ground-truth surface; Chamfer: median over matched objects, mm;",
+        "IoU: mask IoU per camera after Hungarian matching; P/R/F: UOIS overlap measure over all pixels; F>=0.75: share of objects.",
+        "",
+        "| method | scenes | objects | F@1cm | F@2cm | Chamfer mm | mask IoU | overlap P | overlap R | overlap F | F>=0.75 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, scores in quality.items():
+        for subset, chosen in (("all", scores), ("touching", [s for s in scores if s.touching]), ("separated", [s for s in scores if not s.touching])):
+            lines.append(f"| {name} | {subset} ({len(chosen)}) | " + " | ".join(summarise(chosen)) + " |")
+    lines += ["", "Mask IoU per camera:", "", "| method | " + " | ".join(per_camera_iou(next(iter(quality.values())))) + " |"]
+    lines.append("| --- " * (1 + len(per_camera_iou(next(iter(quality.values()))))) + "|")
+    for name, scores in quality.items():
+        lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in per_camera_iou(scores).values()) + " |")
+    lines += ["", f"Id switches over a {args.live_frame_sets}-frame-set live-rig sequence (pick, move, add):", ""]
+    lines += ["| method | id switches | overlap F | F@2cm |", "| --- | --- | --- | --- |"]
+    for name, score in live.items():
+        summary = summarise(list(score.scenes))
+        lines.append(f"| {name} | {score.id_switches} | {summary[7]} | {summary[2]} |")
+    lines += ["", f"SlotLifter latency per 4-camera frame set (median of {args.latency_repeats}, {torch.get_num_threads()} threads), seconds:", ""]
+    lines += ["| render size | sampling | encode | render | postprocess | total |", "| --- | --- | --- | --- | --- | --- |"]
+    for (size, mode), stages in latency.items():
+        lines.append(f"| {size}x{size} | {mode} | {stages['encode']:.3f} | {stages['render']:.3f} | {stages['postprocess']:.3f} | {sum(stages.values()):.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

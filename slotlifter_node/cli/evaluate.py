@@ -1,0 +1,47 @@
+"""`slotlifter eval`: score a checkpoint on a data split (optionally through another rig)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from functools import partial
+from pathlib import Path
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser("eval", help="PSNR, SSIM, (NV-)ARI, (NV-)FG-ARI, mIoU of a checkpoint on a split")
+    parser.add_argument("--checkpoint", required=True, type=Path)
+    parser.add_argument("--data", required=True, type=Path, help="data set folder (ours or uORF-format)")
+    parser.add_argument("--split", default="test", choices=("train", "val", "test"), help="(default: %(default)s; select models on val, never test)")
+    parser.add_argument("--rig", type=Path, default=None, help="render the scenes' objects through this rig file instead (simulated data sets only)")
+    parser.add_argument("--out", type=Path, default=None, help="folder for report.json and a PNG panel per scene")
+    parser.add_argument("--scenes", type=int, default=None, help="only the first N scenes of the split")
+    parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    parser.add_argument("--chunk-size", type=int, default=4096, help="rays rendered at once (memory bound)")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from slotlifter_node.training.evaluate import EvalOptions, evaluate
+
+    render = None
+    if args.rig is not None:
+        # re-rendering a stored scene through another rig is the simulator's job
+        from slotlifter_sim.generate import rerender
+
+        render = partial(rerender, args.data)
+    options = EvalOptions(
+        checkpoint=args.checkpoint,
+        data=args.data,
+        split=args.split,
+        rig=args.rig,
+        out=args.out,
+        scenes=args.scenes,
+        device=args.device,
+        chunk_size=args.chunk_size,
+    )
+    report = evaluate(options, render)
+    for name, value in asdict(report.summary).items():
+        print(f"{name:10s} {'n/a' if value is None else f'{value:.4f}'}")
+    if args.out is not None:
+        print(f"report: {args.out / 'report.json'}")
+    return 0

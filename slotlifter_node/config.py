@@ -1,0 +1,116 @@
+"""Run configuration around the model: the data it sees and the schedule it trains on.
+
+A `Preset` bundles the three parts a run needs (model architecture, data, training schedule);
+the named presets and the YAML override / checkpoint round trip live in `model.presets`.
+All distances are in model units (see `geometry.scene_box.SceneBox`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from slotlifter_node.model.config import ModelConfig
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """What the model is fed."""
+
+    image_size: tuple[int, int] = (128, 128)
+    """(H, W) of source and target images after resizing."""
+    num_source_views: int = 1
+    """Source views encoded per scene (the others are target views)."""
+    near: float = 6.0 / 7.0
+    """Ray start, model units."""
+    far: float = 20.0 / 7.0
+    """Ray end, model units; rendered depth of empty rays."""
+
+    def __post_init__(self) -> None:
+        if len(self.image_size) != 2 or min(self.image_size) <= 0:
+            raise ValueError(f"DataConfig.image_size must be two positive ints (H, W), got {self.image_size!r}")
+        if self.num_source_views <= 0:
+            raise ValueError(f"DataConfig.num_source_views must be positive, got {self.num_source_views}")
+        if not 0.0 <= self.near < self.far:
+            raise ValueError(f"DataConfig: need 0 <= near < far, got near={self.near}, far={self.far}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation schedule (spec section 4, Tab. A.1). Steps count optimiser steps."""
+
+    scene_batch: int = 4
+    """Scenes per optimiser step."""
+    ray_batch: int = 1024
+    """Target rays sampled per scene per step."""
+    max_steps: int = 250_000
+    lr: float = 5e-5
+    """Peak learning rate (Lion)."""
+    weight_decay: float = 1e-3
+    warmup_steps: int = 10_000
+    """Linear learning-rate warm-up."""
+    lr_half_life: int = 50_000
+    """Steps for the exponential decay to halve the learning rate."""
+    min_lr_factor: float = 0.02
+    """Floor of the decayed learning rate, as a fraction of `lr`."""
+    grad_clip: float = 0.5
+    """Global gradient-norm clip."""
+    slot_noise_steps: int = 30_000
+    """Slot-initialisation noise sigma is cosine-annealed from 1 to 0 over these steps."""
+    lift_anneal_steps: int = 30_000
+    """Random-projection keep ratio rises (1 - cosine 0.99 -> 0) to 1 over these steps."""
+    lift_keep_start: float = 0.01
+    """Fraction of rays that get lifted features at step 0."""
+    locality_steps: int = 50_000
+    """The background-box locality constraint is on for the first this many steps."""
+    background_box: float = 0.64
+    """Half-extent of the locality box, model units."""
+    background_floor: float | None = None
+    """Points below this height (model units) are outside the locality box too (None: no floor)."""
+    depth_loss_weight: float = 0.0
+    """Weight of an optional depth loss where ground-truth depth exists (off in the paper)."""
+    ray_views: Literal["all", "source", "novel"] = "all"
+    """Camera roles training rays are drawn from ('all': source and novel, as the paper samples its target views)."""
+    seed: int = 0
+    """Seeds the model's initialisation, the data order and the rays each step draws."""
+    log_every: int = 25
+    """TensorBoard scalars every this many steps."""
+    val_every: int = 1000
+    """Validation (FG-ARI, PSNR... on `val_scenes` val scenes, logged with image panels) every this many steps."""
+    val_scenes: int = 4
+    """Val scenes scored at each validation (one source and one novel view each)."""
+    checkpoint_every: int = 1000
+    """Checkpoint every this many steps (and on SIGINT/SIGTERM, and at the end)."""
+    keep_checkpoints: int = 3
+    """Step checkpoints kept in RUN/checkpoints (older ones are deleted; best.pt is kept apart)."""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "scene_batch", "ray_batch", "max_steps", "lr", "lr_half_life", "grad_clip", "background_box",
+            "log_every", "val_every", "val_scenes", "checkpoint_every", "keep_checkpoints",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"TrainConfig.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("min_lr_factor", "lift_keep_start"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"TrainConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Everything a run is configured by; saved with every checkpoint."""
+
+    name: str
+    model: ModelConfig
+    data: DataConfig
+    train: TrainConfig
+
+    def __post_init__(self) -> None:
+        if self.model.lifting.view_aggregation == "single" and self.data.num_source_views != 1:
+            raise ValueError(
+                f"preset {self.name!r}: model.lifting.view_aggregation 'single' needs data.num_source_views 1, "
+                f"got {self.data.num_source_views} (use 'mean_var')"
+            )

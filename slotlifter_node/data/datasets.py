@@ -1,0 +1,332 @@
+"""Torch datasets over stored scenes: what training and evaluation feed the model.
+
+A scene is read through a `SceneSource` (our on-disk format in `data.format`, or the public
+uORF data in `data.uorf`) and turned into model units here, the one place where that happens
+for stored data: poses and depth go through the scene's `SceneBox`, ray directions are unit
+vectors (a uniform scale leaves them unchanged), depth becomes distance along the ray.
+
+Training samples (`SceneRayDataset`) hold a scene's source views and `ray_batch` target rays
+drawn from the pixels of its target views (by default every view, source and novel, as the
+paper samples its target views). `collate` pads the varying number of source views of a batch
+(rig jitter gives 3-6 cameras) and builds `view_mask`. `SceneRayDataset.full_scene` gives every
+pixel of every view for evaluation.
+
+Which rays a sample draws is a pure function of (dataset seed, draw id), so a resumed run that
+replays the same draw ids (see `training.distributed.StepBatchSampler`) sees the same rays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol, Sequence
+
+import cv2
+import numpy as np
+import torch
+from torch import Tensor
+
+from slotlifter_node.config import DataConfig
+from slotlifter_node.data.format import (
+    INDEX_FILE,
+    DatasetFormatError,
+    SceneMeta,
+    ViewImages,
+    read_dataset_index,
+    read_scene_meta,
+    read_view,
+    scene_dir,
+)
+from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.types import Rays, SourceViews
+
+class SceneSource(Protocol):
+    """Read access to a collection of scenes, whatever their files look like."""
+
+    def __len__(self) -> int: ...
+
+    def meta(self, index: int) -> SceneMeta: ...
+
+    def view(self, index: int, camera: Camera) -> ViewImages: ...
+
+
+class FormatScenes:
+    """The scenes of one split of a data set in our format (`data.format`)."""
+
+    def __init__(self, root: str | Path, split: str) -> None:
+        self.root = Path(root)
+        index = read_dataset_index(self.root)
+        if split not in index.splits:
+            raise DatasetFormatError(f"{self.root}: no split {split!r}; splits are {sorted(index.splits)}")
+        self.scene_ids = index.splits[split]
+        if not self.scene_ids:
+            raise DatasetFormatError(f"{self.root}: split {split!r} has no scenes")
+
+    def __len__(self) -> int:
+        return len(self.scene_ids)
+
+    def meta(self, index: int) -> SceneMeta:
+        return read_scene_meta(scene_dir(self.root, self.scene_ids[index]), with_meshes=False)
+
+    def view(self, index: int, camera: Camera) -> ViewImages:
+        return read_view(scene_dir(self.root, self.scene_ids[index]), camera)
+
+
+def open_scenes(root: str | Path, split: str, *, num_source_views: int = 1) -> SceneSource:
+    """The scenes of `split` under `root`: our format when root has a dataset.yaml, otherwise
+    uORF-format data (whose first `num_source_views` views of a scene are its source views)."""
+    if (Path(root) / INDEX_FILE).is_file():
+        return FormatScenes(root, split)
+    from slotlifter_node.data.uorf import UorfScenes
+
+    return UorfScenes(root, split, num_source_views=num_source_views)
+
+
+# ---------------------------------------------------------------- samples
+
+
+@dataclass(frozen=True)
+class SourceImages:
+    """The source views of one scene (unbatched; `collate` batches them into `SourceViews`).
+
+    names: camera names, in order.
+    images: [V, 3, H, W] RGB in [0, 1], undistorted.
+    intrinsics: [V, 3, 3] pixels, for H x W.
+    cam_to_world: [V, 4, 4] model units.
+    """
+
+    names: tuple[str, ...]
+    images: Tensor
+    intrinsics: Tensor
+    cam_to_world: Tensor
+
+    def batched(self) -> SourceViews:
+        """This scene alone as a batch of one."""
+        return collate_sources([self])
+
+
+@dataclass(frozen=True)
+class TargetRays:
+    """Rays with what the camera saw along them (one scene, unbatched).
+
+    origins, directions: [R, 3] model units, unit directions.
+    rgb: [R, 3] in [0, 1].
+    depth: [R] distance along the ray to the surface, model units; NaN where nothing was hit.
+    instance: [R] int64 ground-truth instance id, 0 = table and background.
+    """
+
+    origins: Tensor
+    directions: Tensor
+    rgb: Tensor
+    depth: Tensor
+    instance: Tensor
+
+    def rays(self, near: float, far: float) -> Rays:
+        """As the model's batch-of-one `Rays`, with the data config's near and far."""
+        return _rays(self.origins[None], self.directions[None], near, far)
+
+
+@dataclass(frozen=True)
+class TrainingSample:
+    scene_id: str
+    source: SourceImages
+    target: TargetRays
+
+
+@dataclass(frozen=True)
+class Batch:
+    """A collated training batch.
+
+    source: the padded source views ([B, V_max, ...], `view_mask` marks real views).
+    rays: [B, R] target rays.
+    target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R].
+    """
+
+    scene_ids: tuple[str, ...]
+    source: SourceViews
+    rays: Rays
+    target_rgb: Tensor
+    target_depth: Tensor
+    target_instance: Tensor
+
+    def to(self, device: torch.device | str) -> "Batch":
+        return Batch(
+            self.scene_ids,
+            self.source.to(device),
+            self.rays.to(device),
+            self.target_rgb.to(device),
+            self.target_depth.to(device),
+            self.target_instance.to(device),
+        )
+
+
+@dataclass(frozen=True)
+class FullView:
+    """Every pixel of one view, for evaluation: `target` holds its H*W rays in row-major order."""
+
+    name: str
+    role: str
+    height: int
+    width: int
+    target: TargetRays
+
+
+@dataclass(frozen=True)
+class FullScene:
+    scene_id: str
+    source: SourceImages
+    views: tuple[FullView, ...]
+
+
+# ---------------------------------------------------------------- the dataset
+
+
+class SceneRayDataset(torch.utils.data.Dataset):
+    """Training samples (and full views for evaluation) of the scenes of a `SceneSource`.
+
+    data: the run's `DataConfig`: images are resized to its (H, W), rays get its near/far.
+    ray_batch: target rays per training sample.
+    target_roles: camera roles whose pixels training rays are drawn from.
+    max_source_views: use at most this many source cameras (the first ones); None = all.
+    seed: with a sample's draw id, fixes which rays it draws.
+    """
+
+    def __init__(
+        self,
+        scenes: SceneSource,
+        data: DataConfig,
+        *,
+        ray_batch: int,
+        target_roles: Sequence[str] = ("source", "novel"),
+        max_source_views: int | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.scenes = scenes
+        self.height, self.width = data.image_size
+        self.near, self.far = data.near, data.far
+        self.ray_batch = ray_batch
+        self.target_roles = tuple(target_roles)
+        self.max_source_views = max_source_views
+        self.seed = seed
+
+    def __len__(self) -> int:
+        return len(self.scenes)
+
+    def __getitem__(self, key: int | tuple[int, int]) -> TrainingSample:
+        """key: a scene index, or (scene index, draw id) as `StepBatchSampler` yields them."""
+        index, draw = key if isinstance(key, tuple) else (key, key)
+        meta = self.scenes.meta(index)
+        rng = np.random.default_rng([self.seed, draw])
+        views = [self._view(index, camera) for camera, role in zip(meta.cameras, meta.roles) if role in self.target_roles]
+        if not views:
+            raise DatasetFormatError(f"scene {meta.scene_id}: no camera with a role in {self.target_roles}")
+        pixels_per_view = self.height * self.width
+        chosen = rng.choice(len(views) * pixels_per_view, size=self.ray_batch, replace=len(views) * pixels_per_view < self.ray_batch)
+        parts = [
+            _target_rays(camera, images, chosen[chosen // pixels_per_view == v] % pixels_per_view, meta)
+            for v, (camera, images) in enumerate(views)
+        ]
+        target = TargetRays(*(torch.cat(tensors) for tensors in zip(*(_fields(part) for part in parts))))
+        return TrainingSample(meta.scene_id, self._source(index, meta), target)
+
+    def full_scene(self, index: int) -> FullScene:
+        """Source views and every pixel of every camera (source and novel) of one scene."""
+        meta = self.scenes.meta(index)
+        views = []
+        for camera, role in zip(meta.cameras, meta.roles):
+            resized, images = self._view(index, camera)
+            all_pixels = np.arange(self.height * self.width)
+            views.append(FullView(camera.name, role, self.height, self.width, _target_rays(resized, images, all_pixels, meta)))
+        return FullScene(meta.scene_id, self._source(index, meta), tuple(views))
+
+    def _source(self, index: int, meta: SceneMeta) -> SourceImages:
+        cameras = meta.source_cameras[: self.max_source_views]
+        if not cameras:
+            raise DatasetFormatError(f"scene {meta.scene_id}: no camera with role 'source'")
+        images, intrinsics, poses = [], [], []
+        for camera in cameras:
+            resized, view = self._view(index, camera)
+            rgb = cv2.undistort(view.rgb, resized.K, resized.dist) if resized.has_distortion else view.rgb
+            images.append(torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 255.0)
+            intrinsics.append(torch.from_numpy(resized.K).float())
+            poses.append(torch.from_numpy(meta.scene_box.pose_to_model(resized.cam_to_world)).float())
+        return SourceImages(tuple(c.name for c in cameras), torch.stack(images), torch.stack(intrinsics), torch.stack(poses))
+
+    def _view(self, index: int, camera: Camera) -> tuple[Camera, ViewImages]:
+        """The camera and its images at the data config's image size."""
+        view = self.scenes.view(index, camera)
+        if (camera.height, camera.width) == (self.height, self.width):
+            return camera, view
+        size = (self.width, self.height)
+        resized = ViewImages(
+            rgb=cv2.resize(view.rgb, size, interpolation=cv2.INTER_AREA),
+            # nearest neighbour: averaging depths or ids across an object edge invents surfaces
+            depth=cv2.resize(view.depth, size, interpolation=cv2.INTER_NEAREST),
+            instance=cv2.resize(view.instance, size, interpolation=cv2.INTER_NEAREST),
+        )
+        return camera.resized(self.width, self.height), resized
+
+
+def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta) -> TargetRays:
+    """Rays through the given row-major pixel indices of one view, in model units."""
+    rows, cols = np.divmod(flat_pixels, camera.width)
+    pixels = np.stack([cols + 0.5, rows + 0.5], axis=-1)
+    origins, directions = camera.pixel_rays(pixels)
+    # stored depth is z along the optical axis; the model renders distance along the ray
+    z = view.depth[rows, cols].astype(np.float64)
+    distance = z / (directions @ camera.cam_to_world[:3, 2])
+    box = meta.scene_box
+    return TargetRays(
+        origins=torch.from_numpy(box.points_to_model(origins)).float(),
+        directions=torch.from_numpy(directions).float(),
+        rgb=torch.from_numpy(view.rgb[rows, cols]).float() / 255.0,
+        depth=torch.from_numpy(box.distance_to_model(distance)).float(),
+        instance=torch.from_numpy(view.instance[rows, cols].astype(np.int64)),
+    )
+
+
+def _fields(target: TargetRays) -> tuple[Tensor, ...]:
+    return target.origins, target.directions, target.rgb, target.depth, target.instance
+
+
+def _rays(origins: Tensor, directions: Tensor, near: float, far: float) -> Rays:
+    shape = origins.shape[:-1]
+    return Rays(origins, directions, torch.full(shape, float(near)), torch.full(shape, float(far)))
+
+
+# ---------------------------------------------------------------- batching
+
+
+def collate_sources(sources: Sequence[SourceImages]) -> SourceViews:
+    """Batch source views, padding to the largest V. Padded views get an identity pose and
+    intrinsics (so nothing divides by zero) and view_mask False, which the model ignores."""
+    num_views = max(source.images.shape[0] for source in sources)
+    height, width = sources[0].images.shape[-2:]
+    batch = len(sources)
+    images = torch.zeros(batch, num_views, 3, height, width)
+    intrinsics = torch.eye(3).repeat(batch, num_views, 1, 1)
+    cam_to_world = torch.eye(4).repeat(batch, num_views, 1, 1)
+    view_mask = torch.zeros(batch, num_views, dtype=torch.bool)
+    for b, source in enumerate(sources):
+        if source.images.shape[-2:] != (height, width):
+            raise ValueError(f"collate: source images of {tuple(source.images.shape[-2:])} and {(height, width)} in one batch")
+        v = source.images.shape[0]
+        images[b, :v], intrinsics[b, :v], cam_to_world[b, :v], view_mask[b, :v] = source.images, source.intrinsics, source.cam_to_world, True
+    return SourceViews(images, intrinsics, cam_to_world, view_mask)
+
+
+def make_collate(near: float, far: float):
+    """A DataLoader `collate_fn` giving a `Batch` with the data config's near/far on every ray."""
+
+    def collate(samples: Sequence[TrainingSample]) -> Batch:
+        targets = [sample.target for sample in samples]
+        return Batch(
+            scene_ids=tuple(sample.scene_id for sample in samples),
+            source=collate_sources([sample.source for sample in samples]),
+            rays=_rays(torch.stack([t.origins for t in targets]), torch.stack([t.directions for t in targets]), near, far),
+            target_rgb=torch.stack([t.rgb for t in targets]),
+            target_depth=torch.stack([t.depth for t in targets]),
+            target_instance=torch.stack([t.instance for t in targets]),
+        )
+
+    return collate

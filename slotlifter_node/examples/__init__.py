@@ -1,0 +1,1 @@
+"""Example downstream clients of the node's output."""

@@ -1,0 +1,172 @@
+"""The SlotLifter model's configuration: one frozen dataclass per stage, one `ModelConfig` over them.
+
+Only image-independent architecture numbers live here. Image size, number of source views,
+near/far and every training-schedule number belong to `slotlifter_node.config` (DataConfig,
+TrainConfig); the per-dataset values of all three are the presets in `model.presets`.
+Each stage's constructor takes its own sub-config (plus the widths of its inputs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """9-channel ResNet-34-trunk U-Net (spec section 1)."""
+
+    feature_dim: int = 64
+    """D_f: width of the output feature map (1/4 of the input resolution)."""
+    stem_width: int = 64
+    """Channels of the 7x7 stride-2 stem."""
+    stage_widths: tuple[int, int, int] = (64, 128, 256)
+    """Channels of the three stride-2 basic-block stages (ResNet-34's layer1..layer3)."""
+    stage_blocks: tuple[int, int, int] = (3, 4, 6)
+    """Basic blocks per stage (ResNet-34's 3, 4, 6; its fourth stage is dropped)."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "feature_dim", "stem_width")
+        if len(self.stage_widths) != 3 or len(self.stage_blocks) != 3:
+            raise ValueError("EncoderConfig: stage_widths and stage_blocks need exactly 3 entries each")
+        if min(self.stage_widths) <= 0 or min(self.stage_blocks) <= 0:
+            raise ValueError(f"EncoderConfig: stage widths/blocks must be positive, got {self.stage_widths} / {self.stage_blocks}")
+
+
+@dataclass(frozen=True)
+class SlotAttentionConfig:
+    """Slot attention with learnable queries and the BO-QSA gradient path (spec section 1)."""
+
+    num_slots: int = 8
+    """K: object slots including the background slot; the learned empty slot is extra."""
+    slot_dim: int = 256
+    """S: slot width."""
+    iterations: int = 3
+    """Attention iterations; only the last one carries gradient (BO-QSA)."""
+    mlp_ratio: int = 4
+    """Hidden width of the residual slot MLP, in multiples of S."""
+    drop_path: float = 0.2
+    """Probability of dropping the residual MLP branch per scene during training."""
+    normalisation_offset: float = 1.0
+    """Added to the per-slot attention sum before the weighted mean (the reference uses 1, not 1e-8)."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "num_slots", "slot_dim", "iterations", "mlp_ratio", "normalisation_offset")
+        _check_probability(self, "drop_path")
+
+
+@dataclass(frozen=True)
+class LiftingConfig:
+    """Slot-guided feature lifting and the positional embedding (spec section 2)."""
+
+    point_dim: int = 64
+    """D: point-feature width of lifting, embedding and decoder."""
+    view_aggregation: Literal["single", "mean_var"] = "single"
+    """'single': one source view, Linear(rgb+feat) masked by visibility; 'mean_var':
+    visibility-weighted mean and variance over any number of views, then Linear."""
+    pe_frequencies: int = 10
+    """Sin/cos frequencies 2^0..2^(n-1) per coordinate for point and direction."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "point_dim", "pe_frequencies")
+        if self.view_aggregation not in ("single", "mean_var"):
+            raise ValueError(f"LiftingConfig.view_aggregation must be 'single' or 'mean_var', got {self.view_aggregation!r}")
+
+
+@dataclass(frozen=True)
+class DecoderConfig:
+    """Allocation transformer, point-slot mapping, slot density and colour MLP (spec section 3)."""
+
+    num_blocks: int = 4
+    """Allocation-transformer blocks."""
+    num_heads: int = 4
+    """Heads of both the cross-attention and the ray self-attention."""
+    ffn_ratio: int = 4
+    """FFN hidden width in multiples of D."""
+    self_attention_width_ratio: int = 4
+    """The ray self-attention projects D to D / this (the reference's narrow self-attention)."""
+    drop_path: float = 0.2
+    """Stochastic depth of the last block; it rises linearly from 0 at the first."""
+    colour_hidden: int = 64
+    """Width of the colour MLP's hidden layers."""
+    colour_layers: int = 4
+    """Hidden layers of the colour MLP."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")
+        _check_probability(self, "drop_path")
+
+
+@dataclass(frozen=True)
+class SamplingConfig:
+    """Points along each target ray and the volume-rendering constant (spec sections 2-3)."""
+
+    num_points: int = 96
+    """P: coarse points per ray (stratified uniform in training, bin centres in evaluation)."""
+    num_fine_points: int = 0
+    """Extra importance-sampled points per ray for a second decoder; 0 = no fine pass."""
+    spacing_scale: float = 25.0
+    """Point spacing is multiplied by this in alpha = 1 - exp(-sigma * delta * scale) (the reference's 25)."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "num_points", "spacing_scale")
+        if self.num_fine_points < 0:
+            raise ValueError(f"SamplingConfig.num_fine_points must be >= 0, got {self.num_fine_points}")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The whole SlotLifter architecture."""
+
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    slot_attention: SlotAttentionConfig = field(default_factory=SlotAttentionConfig)
+    lifting: LiftingConfig = field(default_factory=LiftingConfig)
+    decoder: DecoderConfig = field(default_factory=DecoderConfig)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+
+    def __post_init__(self) -> None:
+        if self.point_dim % self.decoder.num_heads or (self.point_dim // self.decoder.self_attention_width_ratio) % self.decoder.num_heads:
+            raise ValueError(
+                f"ModelConfig: point_dim {self.point_dim} and point_dim/{self.decoder.self_attention_width_ratio} "
+                f"must both be divisible by decoder.num_heads {self.decoder.num_heads}"
+            )
+
+    # The short names other stages and the CLI use; each is stored once, in its sub-config.
+    @property
+    def num_slots(self) -> int:
+        return self.slot_attention.num_slots
+
+    @property
+    def slot_dim(self) -> int:
+        return self.slot_attention.slot_dim
+
+    @property
+    def slot_iters(self) -> int:
+        return self.slot_attention.iterations
+
+    @property
+    def feature_dim(self) -> int:
+        return self.encoder.feature_dim
+
+    @property
+    def point_dim(self) -> int:
+        return self.lifting.point_dim
+
+    @property
+    def num_points(self) -> int:
+        return self.sampling.num_points
+
+    @property
+    def num_fine_points(self) -> int:
+        return self.sampling.num_fine_points
+
+
+def _check_positive(config, *names: str) -> None:
+    for name in names:
+        if not getattr(config, name) > 0:
+            raise ValueError(f"{type(config).__name__}.{name} must be positive, got {getattr(config, name)!r}")
+
+
+def _check_probability(config, name: str) -> None:
+    if not 0.0 <= getattr(config, name) < 1.0:
+        raise ValueError(f"{type(config).__name__}.{name} must be in [0, 1), got {getattr(config, name)!r}")

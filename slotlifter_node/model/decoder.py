@@ -1,0 +1,111 @@
+"""Point-slot joint decoding: allocation transformer, point-slot mapping, density and colour (spec section 3)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from slotlifter_node.model.attention import MultiHeadAttention, kaiming_linear, xavier_linear
+from slotlifter_node.model.config import DecoderConfig
+from slotlifter_node.model.slot_attention import drop_path
+
+# index of the background slot in SceneEncoding.slots (0 is the learned empty slot)
+BACKGROUND_SLOT = 1
+_LEAKY_SLOPE = 0.01
+
+
+@dataclass(frozen=True)
+class PointDecoding:
+    """Per-point decoder output. N = R*P points, rays contiguous (P consecutive points a ray).
+
+    density: [B, N] >= 0.   colour: [B, N, 3] in [0, 1].
+    slot_weights: [B, N, K+1] point-slot mapping probabilities, index 0 the empty slot.
+    """
+
+    density: Tensor
+    colour: Tensor
+    slot_weights: Tensor
+
+
+class AllocationBlock(nn.Module):
+    """Cross-attention to the slots, 1D conv along the ray, FFN, self-attention along the ray."""
+
+    def __init__(self, config: DecoderConfig, point_dim: int, slot_dim: int, drop_path_rate: float, out_gain: float):
+        super().__init__()
+        self.drop_path_rate = drop_path_rate
+        self.cross_norm = nn.LayerNorm(point_dim)
+        self.cross_attention = MultiHeadAttention(point_dim, slot_dim, point_dim, point_dim, config.num_heads, out_gain)
+        self.ray_conv = nn.Conv1d(point_dim, point_dim, kernel_size=3, padding=1)
+        self.ffn = nn.Sequential(
+            nn.LayerNorm(point_dim),
+            kaiming_linear(point_dim, config.ffn_ratio * point_dim),
+            nn.ReLU(),
+            xavier_linear(config.ffn_ratio * point_dim, point_dim, gain=out_gain),
+        )
+        self.self_norm = nn.LayerNorm(point_dim)
+        self_width = point_dim // config.self_attention_width_ratio
+        self.self_attention = MultiHeadAttention(point_dim, point_dim, self_width, point_dim, config.num_heads, out_gain)
+
+    def forward(self, x: Tensor, slots: Tensor, points_per_ray: int) -> Tensor:
+        """x [B, N, D], slots [B, K+1, S] -> [B, N, D]."""
+        batch, num_points, width = x.shape
+        attended = self.cross_attention(self.cross_norm(x), slots)
+        # kernel-3 conv over neighbouring points of the same ray: adjacent points tend to share a slot
+        along_ray = attended.reshape(-1, points_per_ray, width).transpose(1, 2)
+        conv = F.relu(self.ray_conv(along_ray)).transpose(1, 2).reshape(batch, num_points, width)
+        # the FFN reads the conv output (not the updated stream), as in the reference
+        x = x + self._drop(conv, points_per_ray) + self._drop(self.ffn(conv), points_per_ray)
+        rays = self.self_norm(x).reshape(-1, points_per_ray, width)
+        return x + self.self_attention(rays, rays).reshape(batch, num_points, width)
+
+    def _drop(self, branch: Tensor, points_per_ray: int) -> Tensor:
+        # one drop decision per ray, so a ray's points stay consistent with each other
+        per_ray = branch.reshape(-1, points_per_ray, branch.shape[-1])
+        return drop_path(per_ray, self.drop_path_rate, self.training).reshape(branch.shape)
+
+
+class PointDecoder(nn.Module):
+    """Point features + slots -> density, colour and point-slot weights."""
+
+    def __init__(self, config: DecoderConfig, point_dim: int, slot_dim: int):
+        super().__init__()
+        rates = torch.linspace(0.0, config.drop_path, config.num_blocks).tolist()
+        out_gain = (3 * config.num_blocks) ** -0.5  # keeps the residual stream's scale over the blocks
+        self.blocks = nn.ModuleList(AllocationBlock(config, point_dim, slot_dim, rate, out_gain) for rate in rates)
+        self.final_norm = nn.LayerNorm(point_dim)
+        self.to_query = xavier_linear(point_dim, point_dim)
+        self.to_key = xavier_linear(slot_dim, point_dim)
+        self.slot_to_point = xavier_linear(slot_dim, point_dim)
+        self.log_density_scale = nn.Parameter(torch.zeros(()))  # s_sigma of Eq. 4, exp(0) = 1 at init
+        layers: list[nn.Module] = []
+        width = point_dim
+        for _ in range(config.colour_layers):
+            layers += [kaiming_linear(width, config.colour_hidden, "leaky_relu", _LEAKY_SLOPE), nn.LeakyReLU(_LEAKY_SLOPE)]
+            width = config.colour_hidden
+        self.colour_mlp = nn.Sequential(*layers, xavier_linear(width, 3))
+
+    def forward(self, x: Tensor, embedding: Tensor, slots: Tensor, points_per_ray: int, outside_box: Tensor | None) -> PointDecoding:
+        """x, embedding [B, N, D] (point feature, E_p); slots [B, K+1, S] with the empty slot first;
+        outside_box [B, N] bool: points only the empty and background slots may take (None = off)."""
+        for block in self.blocks:
+            x = block(x, slots, points_per_ray)
+        x = self.final_norm(x)
+        # The mapping needs its raw logits (density, Eq. 4) and weights (instance maps), which
+        # scaled_dot_product_attention does not return, so it is written out here.
+        logits = self.to_query(x) @ self.to_key(slots).transpose(1, 2) / math.sqrt(x.shape[-1])  # [B, N, K+1]
+        masked = logits if outside_box is None else _locality(logits, outside_box)
+        slot_weights = torch.softmax(masked, dim=-1)
+        density = self.log_density_scale.exp() * (slot_weights[..., 1:] * F.relu(logits[..., 1:])).sum(dim=-1)
+        features = self.slot_to_point(slot_weights @ slots) + embedding
+        colour = torch.tanh(self.colour_mlp(features)) / 2 + 0.5
+        return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
+
+
+def _locality(logits: Tensor, outside_box: Tensor) -> Tensor:
+    """-inf for every object slot (index >= 2) of points outside the background box."""
+    object_slots = torch.arange(logits.shape[-1], device=logits.device) > BACKGROUND_SLOT
+    return logits.masked_fill(outside_box[..., None] & object_slots, float("-inf"))

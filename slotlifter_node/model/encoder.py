@@ -1,0 +1,103 @@
+"""Scene encoder: a 9-channel ResNet-34-trunk U-Net shared by all source views (spec section 1).
+
+Written here (torchvision is not a dependency). Layout as IBRNet's feature network, which the
+reference follows: a 7x7 stride-2 stem, three stride-2 basic-block stages (ResNet-34's layer1-3,
+no max-pool; layer4 dropped), then two up-sampling steps, each "bilinear x2, 3x3 conv, IN, ELU",
+concatenated with the skip of stage 2 (then stage 1) and fused by another 3x3 conv, IN, ELU;
+a 1x1 conv gives D_f channels at 1/4 of the input resolution. That fusion conv is what makes the
+clevr567 parameter count come out at the reference's 10.39 M.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from slotlifter_node.geometry.rays import camera_grid_rays
+from slotlifter_node.model.config import EncoderConfig
+
+INPUT_CHANNELS = 9  # RGB, world ray direction, camera centre
+
+
+def encoder_input(images: Tensor, intrinsics: Tensor, cam_to_world: Tensor) -> Tensor:
+    """images [B, V, 3, H, W] + cameras -> [B, V, 9, H, W]: RGB, per-pixel unit ray direction
+    (world) and the camera centre broadcast, so the 2D features carry where they look from."""
+    height, width = images.shape[-2:]
+    origins, directions = camera_grid_rays(intrinsics, cam_to_world, height, width)  # [B, V, H*W, 3]
+    geometry = torch.cat([directions, origins], dim=-1).transpose(-1, -2).unflatten(-1, (height, width))
+    return torch.cat([images, geometry.to(images.dtype)], dim=2)
+
+
+def _norm(channels: int) -> nn.InstanceNorm2d:
+    return nn.InstanceNorm2d(channels, affine=True)
+
+
+def _conv3x3(in_channels: int, out_channels: int, stride: int = 1, bias: bool = False) -> nn.Conv2d:
+    return nn.Conv2d(in_channels, out_channels, 3, stride=stride, padding=1, bias=bias)
+
+
+class BasicBlock(nn.Module):
+    """ResNet basic block: two 3x3 convs with instance norm and an identity (or 1x1) shortcut."""
+
+    def __init__(self, in_channels: int, out_channels: int, stride: int):
+        super().__init__()
+        self.conv1, self.norm1 = _conv3x3(in_channels, out_channels, stride), _norm(out_channels)
+        self.conv2, self.norm2 = _conv3x3(out_channels, out_channels), _norm(out_channels)
+        self.shortcut = nn.Identity()
+        if stride != 1 or in_channels != out_channels:
+            self.shortcut = nn.Sequential(nn.Conv2d(in_channels, out_channels, 1, stride=stride, bias=False), _norm(out_channels))
+
+    def forward(self, x: Tensor) -> Tensor:
+        y = F.relu(self.norm1(self.conv1(x)))
+        y = self.norm2(self.conv2(y))
+        return F.relu(y + self.shortcut(x))
+
+
+def _stage(in_channels: int, out_channels: int, num_blocks: int) -> nn.Sequential:
+    blocks = [BasicBlock(in_channels, out_channels, stride=2)]
+    blocks += [BasicBlock(out_channels, out_channels, stride=1) for _ in range(num_blocks - 1)]
+    return nn.Sequential(*blocks)
+
+
+class _ConvNormELU(nn.Sequential):
+    def __init__(self, in_channels: int, out_channels: int):
+        super().__init__(_conv3x3(in_channels, out_channels, bias=True), _norm(out_channels), nn.ELU())
+
+
+class UpStep(nn.Module):
+    """Bilinear up-sampling to the skip's size, conv-IN-ELU, concat the skip, conv-IN-ELU."""
+
+    def __init__(self, in_channels: int, skip_channels: int, out_channels: int):
+        super().__init__()
+        self.up_conv = _ConvNormELU(in_channels, out_channels)
+        self.fuse = _ConvNormELU(out_channels + skip_channels, out_channels)
+
+    def forward(self, x: Tensor, skip: Tensor) -> Tensor:
+        # to the skip's size rather than x2, so odd image sizes line up
+        x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+        return self.fuse(torch.cat([skip, self.up_conv(x)], dim=1))
+
+
+class ResUNetEncoder(nn.Module):
+    """[N, 9, H, W] -> [N, D_f, ~H/4, ~W/4] (N = views of all scenes; each view on its own)."""
+
+    def __init__(self, config: EncoderConfig):
+        super().__init__()
+        width1, width2, width3 = config.stage_widths
+        blocks1, blocks2, blocks3 = config.stage_blocks
+        self.stem = nn.Sequential(
+            nn.Conv2d(INPUT_CHANNELS, config.stem_width, 7, stride=2, padding=3, bias=False), _norm(config.stem_width), nn.ReLU()
+        )
+        self.stage1 = _stage(config.stem_width, width1, blocks1)  # 1/4
+        self.stage2 = _stage(width1, width2, blocks2)  # 1/8
+        self.stage3 = _stage(width2, width3, blocks3)  # 1/16
+        self.up3 = UpStep(width3, width2, width2)  # back to 1/8
+        self.up2 = UpStep(width2, width1, width1)  # back to 1/4
+        self.out_conv = nn.Conv2d(width1, config.feature_dim, 1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        skip1 = self.stage1(self.stem(x))
+        skip2 = self.stage2(skip1)
+        deepest = self.stage3(skip2)
+        return self.out_conv(self.up2(self.up3(deepest, skip2), skip1))

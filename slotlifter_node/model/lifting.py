@@ -1,0 +1,72 @@
+"""Slot-guided feature lifting: 3D sample points read the source views they project into (spec section 2)."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from slotlifter_node.geometry.rays import in_image, project_points
+from slotlifter_node.model.attention import xavier_linear
+from slotlifter_node.model.config import LiftingConfig
+from slotlifter_node.types import SourceViews
+
+
+def sample_views(points: Tensor, source: SourceViews, features: Tensor) -> tuple[Tensor, Tensor]:
+    """Bilinear RGB and features of every source view at the projections of `points`.
+
+    points [B, N, 3]; features [B, V, D_f, h, w]. Returns values [B, V, N, 3 + D_f] and
+    visibility [B, V, N] bool (in front of the camera, inside the image, view not padded).
+    """
+    height, width = source.image_size
+    uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2], [B, V, N]
+    visible = in_image(uv, z, height, width) & source.view_mask[..., None]
+    # grid_sample's align_corners=False puts -1 / +1 at the outer pixel EDGES, so a pixel centre
+    # u = col + 0.5 maps to 2u/W - 1: the +0.5 convention of our cameras, for any map resolution.
+    scale = torch.tensor([2.0 / width, 2.0 / height], device=uv.device, dtype=uv.dtype)
+    grid = (uv * scale - 1.0).flatten(0, 1)[:, :, None, :]  # [B*V, N, 1, 2]
+    rgb = _bilinear(source.images.flatten(0, 1), grid)
+    feats = _bilinear(features.flatten(0, 1).to(grid.dtype), grid)
+    values = torch.cat([rgb, feats], dim=-1).unflatten(0, (source.batch_size, source.num_views))
+    return values, visible
+
+
+def _bilinear(maps: Tensor, grid: Tensor) -> Tensor:
+    """maps [M, C, H, W], grid [M, N, 1, 2] -> [M, N, C]."""
+    sampled = F.grid_sample(maps, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+    return sampled[..., 0].transpose(1, 2)
+
+
+class FeatureLifting(nn.Module):
+    """points [B, N, 3] -> lifted features [B, N, D]; zero where no source view sees the point."""
+
+    def __init__(self, config: LiftingConfig, feature_dim: int):
+        super().__init__()
+        self.config = config
+        width = 3 + feature_dim
+        in_dim = width if config.view_aggregation == "single" else 2 * width
+        self.linear = xavier_linear(in_dim, config.point_dim)
+
+    def forward(self, points: Tensor, source: SourceViews, features: Tensor, keep: Tensor | None = None) -> Tensor:
+        """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all)."""
+        single = self.config.view_aggregation == "single"
+        if single and source.num_views != 1:
+            raise ValueError(f"FeatureLifting: view_aggregation 'single' takes 1 source view, got {source.num_views}")
+        values, visible = sample_views(points, source, features)
+        weights = visible.to(values.dtype)[..., None]  # [B, V, N, 1]
+        if single:
+            lifted = self.linear(values[:, 0]) * weights[:, 0]
+        else:
+            lifted = self.linear(_visible_mean_and_variance(values, weights))
+            lifted = lifted * (weights.sum(dim=1) > 0).to(lifted.dtype)
+        if keep is not None:
+            lifted = lifted * keep[..., None].to(lifted.dtype)
+        return lifted
+
+
+def _visible_mean_and_variance(values: Tensor, weights: Tensor) -> Tensor:
+    """values [B, V, N, C], weights [B, V, N, 1] -> [B, N, 2C]; zeros where no view is visible."""
+    count = weights.sum(dim=1).clamp(min=1.0)
+    mean = (weights * values).sum(dim=1) / count
+    variance = (weights * (values - mean[:, None]) ** 2).sum(dim=1) / count
+    return torch.cat([mean, variance], dim=-1)

@@ -1,0 +1,183 @@
+"""SlotLifter: encode a frame set into slots once, then render any rays from them.
+
+    model = SlotLifter(preset.model)
+    encoding = model.encode_scene(source, slot_noise=sigma)           # once per frame set
+    output = model.render_rays(encoding, rays, chunk_size=4096)       # as many rays as needed
+
+Annealed training quantities (slot noise, lift keep-ratio, locality box) are arguments,
+computed by the caller from the training step; nothing here keeps a step counter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import Tensor, nn
+
+from slotlifter_node.model.config import ModelConfig
+from slotlifter_node.model.decoder import PointDecoder
+from slotlifter_node.model.embeddings import PointEmbedding
+from slotlifter_node.model.encoder import ResUNetEncoder, encoder_input
+from slotlifter_node.model.lifting import FeatureLifting
+from slotlifter_node.model.render import composite, compositing_weights
+from slotlifter_node.model.sampling import importance_samples, stratified_samples
+from slotlifter_node.model.slot_attention import SlotAttention
+from slotlifter_node.types import LocalityBox, Rays, RenderOutput, SceneEncoding, SourceViews
+
+
+class SlotLifter(nn.Module):
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.config = config
+        self.encoder = ResUNetEncoder(config.encoder)
+        self.slot_attention = SlotAttention(config.slot_attention, config.feature_dim)
+        self.empty_slot = nn.Parameter(torch.empty(1, 1, config.slot_dim))
+        nn.init.xavier_uniform_(self.empty_slot)
+        self.lifting = FeatureLifting(config.lifting, config.feature_dim)
+        self.embedding = PointEmbedding(config.lifting.pe_frequencies, config.point_dim)
+        self.decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim)
+        # coarse-to-fine (ScanNet, DTU) uses a second decoder on the coarse + fine points
+        self.fine_decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim) if config.num_fine_points else None
+
+    def encode_scene(self, source: SourceViews, *, slot_noise: float = 0.0, init_slots: Tensor | None = None) -> SceneEncoding:
+        """Features and slots of a batch of frame sets.
+
+        slot_noise: sigma of the slot-initialisation noise (0 at evaluation).
+        init_slots: [B, K, S] replaces the learnable queries (temporal warm start); noise is not added.
+        """
+        _check_source(source, self.config)
+        source = _with_padded_views_neutral(source)
+        batch, views = source.batch_size, source.num_views
+        pixels = encoder_input(source.images, source.intrinsics, source.cam_to_world)
+        features = self.encoder(pixels.flatten(0, 1)).unflatten(0, (batch, views))  # [B, V, D_f, h, w]
+        height, width = features.shape[-2:]
+        tokens = features.permute(0, 1, 3, 4, 2).reshape(batch, views * height * width, -1)
+        token_mask = source.view_mask[:, :, None].expand(-1, -1, height * width).reshape(batch, -1)
+        if init_slots is None:
+            initial = self.slot_attention.initial_slots(batch, slot_noise)
+        else:
+            _check_init_slots(init_slots, batch, self.config)
+            initial = init_slots
+        slots, attention = self.slot_attention(tokens, token_mask, initial)
+        slots = torch.cat([self.empty_slot.expand(batch, -1, -1), slots], dim=1)
+        attention = attention.reshape(batch, -1, views, height, width)
+        return SceneEncoding(slots=slots, features=features, attention=attention, source=source)
+
+    def render_rays(
+        self,
+        encoding: SceneEncoding,
+        rays: Rays,
+        *,
+        lift_keep_ratio: float = 1.0,
+        background_box: LocalityBox | float | None = None,
+        chunk_size: int | None = None,
+        generator: torch.Generator | None = None,
+    ) -> RenderOutput:
+        """Volume-render rays [B, R] of the encoded scenes.
+
+        lift_keep_ratio: fraction of rays that get lifted features (random-projection warm-up).
+        background_box: the locality box (a float is a cube's half-extent, model units); None = constraint off.
+        chunk_size: rays per chunk, to bound memory (None = all at once).
+        generator: for the stratified jitter (training mode only) and the keep-ratio draw.
+        """
+        if not 0.0 <= lift_keep_ratio <= 1.0:
+            raise ValueError(f"render_rays: lift_keep_ratio must be in [0, 1], got {lift_keep_ratio}")
+        chunk = chunk_size or rays.num_rays
+        if isinstance(background_box, (int, float)):
+            background_box = LocalityBox(float(background_box))
+        outputs = [
+            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator)
+            for start in range(0, rays.num_rays, chunk)
+        ]
+        return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
+
+    def _render_chunk(self, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None, generator) -> RenderOutput:
+        keep = None
+        if keep_ratio < 1.0:
+            draw = torch.rand(rays.origins.shape[:2], device=rays.origins.device, generator=generator)
+            keep = draw < keep_ratio  # [B, R]
+        t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
+        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box)
+        if self.fine_decoder is None:
+            return coarse
+        t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
+        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box)
+        return dataclasses.replace(fine, coarse=coarse)
+
+    def _decode(
+        self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, t: Tensor, keep: Tensor | None, box: LocalityBox | None
+    ) -> tuple[RenderOutput, Tensor]:
+        """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
+        batch, num_rays, points_per_ray = t.shape
+        points = rays.origins[:, :, None] + t[..., None] * rays.directions[:, :, None]  # [B, R, P, 3]
+        flat_points = points.reshape(batch, -1, 3)
+        directions = rays.directions[:, :, None].expand_as(points).reshape(batch, -1, 3)
+        point_keep = None if keep is None else keep[:, :, None].expand(-1, -1, points_per_ray).reshape(batch, -1)
+        lifted = self.lifting(flat_points, encoding.source, encoding.features, point_keep)
+        embedding = self.embedding(flat_points, directions)
+        outside = None if box is None else box.outside(flat_points)
+        decoded = decoder(lifted + embedding, embedding, encoding.slots, points_per_ray, outside)
+        density = decoded.density.reshape(batch, num_rays, points_per_ray)
+        weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
+        output = composite(
+            weights,
+            decoded.colour.reshape(batch, num_rays, points_per_ray, 3),
+            decoded.slot_weights.reshape(batch, num_rays, points_per_ray, -1),
+            t,
+            rays.far,
+        )
+        return output, weights
+
+
+def _concatenate(outputs: list[RenderOutput]) -> RenderOutput:
+    """Chunks along the ray axis -> one RenderOutput."""
+    coarse = None if outputs[0].coarse is None else _concatenate([output.coarse for output in outputs])
+    joined = {
+        field.name: torch.cat([getattr(output, field.name) for output in outputs], dim=1)
+        for field in dataclasses.fields(RenderOutput)
+        if field.name != "coarse"
+    }
+    return RenderOutput(**joined, coarse=coarse)
+
+
+def _with_padded_views_neutral(source: SourceViews) -> SourceViews:
+    """Padded views may carry any numbers (zeros, NaN); give them an identity camera and black
+    image so no NaN or singular matrix reaches the maths. `view_mask` keeps them ignored."""
+    absent = ~source.view_mask
+    if not absent.any():
+        return source
+    eye3 = torch.eye(3, dtype=source.intrinsics.dtype, device=source.intrinsics.device)
+    eye4 = torch.eye(4, dtype=source.cam_to_world.dtype, device=source.cam_to_world.device)
+    return SourceViews(
+        images=torch.where(absent[..., None, None, None], torch.zeros_like(source.images), source.images),
+        intrinsics=torch.where(absent[..., None, None], eye3, source.intrinsics),
+        cam_to_world=torch.where(absent[..., None, None], eye4, source.cam_to_world),
+        view_mask=source.view_mask,
+    )
+
+
+def _check_source(source: SourceViews, config: ModelConfig) -> None:
+    batch, views = source.batch_size, source.num_views
+    expected = {
+        "images": (batch, views, 3) + tuple(source.image_size),
+        "intrinsics": (batch, views, 3, 3),
+        "cam_to_world": (batch, views, 4, 4),
+        "view_mask": (batch, views),
+    }
+    for name, shape in expected.items():
+        actual = tuple(getattr(source, name).shape)
+        if actual != shape:
+            raise ValueError(f"SourceViews.{name}: expected shape {shape}, got {actual}")
+    if source.view_mask.dtype != torch.bool:
+        raise ValueError(f"SourceViews.view_mask must be bool, got {source.view_mask.dtype}")
+    if not source.view_mask.any(dim=1).all():
+        raise ValueError("SourceViews.view_mask: every scene needs at least one real view")
+    if config.lifting.view_aggregation == "single" and views != 1:
+        raise ValueError(f"SourceViews: this model lifts from a single view (view_aggregation 'single'), got {views} views")
+
+
+def _check_init_slots(init_slots: Tensor, batch: int, config: ModelConfig) -> None:
+    expected = (batch, config.num_slots, config.slot_dim)
+    if tuple(init_slots.shape) != expected:
+        raise ValueError(f"encode_scene init_slots: expected shape {expected} (B, K, S), got {tuple(init_slots.shape)}")

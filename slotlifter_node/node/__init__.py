@@ -1,0 +1,1 @@
+"""The transport-agnostic perception node: parameters, synchronisation, back-pressure, wiring."""

@@ -1,0 +1,280 @@
+"""The perception pipeline: one `FrameSet` in, `SceneObjects` out.
+
+Stages, each timed into `SceneObjects.timings`:
+    encode       check the frame set, remap images to the model's pinhole input, encode once
+    render       depth, opacity and slot probabilities at every source camera (render resolution)
+    postprocess  labels at native resolution, per-slot clouds cleaned in open3d, the table
+                 plane check, track ids
+World <-> model units happen only through the `SceneBox`; everything published is in metres.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import torch
+
+from slotlifter_node.config import Preset
+from slotlifter_node.frames import FrameSet, ObjectResult, SceneObjects
+from slotlifter_node.geometry.rig import Rig
+from slotlifter_node.geometry.scene_box import SceneBox
+from slotlifter_node.perception.clouds import Cloud, CloudConfig, clean_cloud, fit_plane, object_result, points_along_rays
+from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
+from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
+from slotlifter_node.perception.rendering import (
+    RayInterval,
+    SurfaceSampling,
+    ViewRender,
+    batch_tensor,
+    render_views,
+    render_views_surface_guided,
+)
+from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
+from slotlifter_node.types import SourceViews
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Everything the pipeline decides that is not learned."""
+
+    render_size: tuple[int, int] = (64, 64)
+    """(h, w) at which depth and slot probabilities are rendered per camera."""
+    opacity_threshold: float = 0.5
+    """A pixel contributes a cloud point only if the rendered opacity reaches this."""
+    slot_prob_threshold: float = 0.6
+    """... and its slot's probability reaches this."""
+    min_pixels: int = 12
+    """A slot whose argmax mask covers fewer render pixels (all cameras together) is dropped."""
+    plane_inlier_ratio: float = 0.6
+    """The background slot is published only if this share of its points fits one plane."""
+    clip_rays_to_box: bool = True
+    """Spend the model's samples only inside the scene box (plus `box_margin`)."""
+    box_margin: float = 0.1
+    """Margin around the scene box's [-1, 1]^3, model units."""
+    chunk_size: int = 8192
+    """Rays per model call while rendering (bounds memory)."""
+    surface_sampling: SurfaceSampling | None = None
+    """Render in two passes, few samples near the surfaces found by a coarse pass; None = one pass."""
+    warm_start: bool = False
+    """Start slot attention from the previous frame set's slots instead of the learned queries."""
+    cloud: CloudConfig = field(default_factory=CloudConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+
+    def __post_init__(self) -> None:
+        if len(self.render_size) != 2 or min(self.render_size) <= 0:
+            raise ValueError(f"PerceptionConfig.render_size must be two positive ints (h, w), got {self.render_size!r}")
+        for name in ("opacity_threshold", "slot_prob_threshold", "plane_inlier_ratio"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"PerceptionConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if self.min_pixels < 1 or self.chunk_size < 1 or self.box_margin < 0:
+            raise ValueError("PerceptionConfig: min_pixels and chunk_size must be >= 1, box_margin >= 0")
+
+
+class Perception:
+    """Decodes frame sets of one rig with one model; keeps track ids between calls.
+
+    model: a `SlotLifter` (put in eval mode here); preset: the preset it was trained with
+    (image size, near/far, view count); box: the rig (its workspace's `SceneBox` is used and
+    frames from cameras outside the rig are refused) or a `SceneBox` directly.
+    """
+
+    def __init__(self, model, preset: Preset, config: PerceptionConfig, box: Rig | SceneBox) -> None:
+        self.model = model.eval()
+        self.preset = preset
+        self.config = config
+        self.rig = box if isinstance(box, Rig) else None
+        self.scene_box = box.scene_box if isinstance(box, Rig) else box
+        self.tracker = Tracker(config.tracking)
+        self._previous_slots: torch.Tensor | None = None
+        self._device = next(model.parameters()).device
+        self._fine_model = None if config.surface_sampling is None else _with_points_per_ray(model, config.surface_sampling.fine_points)
+        # a single-view lifting layer has no way to combine cameras
+        self.max_views = 1 if preset.model.lifting.view_aggregation == "single" else None
+
+    @classmethod
+    def from_checkpoint(cls, path, rig: Rig, config: PerceptionConfig = PerceptionConfig(), map_location: str = "cpu") -> "Perception":
+        """The pipeline around a trained checkpoint (`training.checkpoint` format) for `rig`."""
+        from slotlifter_node.training.checkpoint import load_checkpoint
+
+        model, preset, _ = load_checkpoint(path, map_location)
+        return cls(model, preset, config, rig)
+
+    def reset(self) -> None:
+        """Forget tracks and warm-start slots (a new scene, a moved rig)."""
+        self.tracker = Tracker(self.config.tracking)
+        self._previous_slots = None
+
+    def process(self, frame_set: FrameSet) -> SceneObjects:
+        """Decode one frame set; raises `PerceptionInputError` (and changes no state) on bad input."""
+        if self._device.type == "cpu":
+            torch.set_flush_denormal(True)
+        start = time.perf_counter()
+        self._validate(frame_set)
+        views = [prepare_view(name, frame, *self.preset.data.image_size) for name, frame in frame_set.frames.items()]
+        with torch.inference_mode():
+            encoding = self.model.encode_scene(self._source_views(views), init_slots=self._warm_start_slots())
+        encoded = time.perf_counter()
+
+        render_height, render_width = self.config.render_size
+        render_cameras = [view.pinhole.resized(render_width, render_height) for view in views]
+        renders = self._render(encoding, render_cameras)
+        rendered = time.perf_counter()
+
+        objects, background, labels = self._postprocess(views, renders, frame_set)
+        if self.config.warm_start:
+            self._previous_slots = encoding.slots[:, 1:]
+        done = time.perf_counter()
+        return SceneObjects(
+            objects=objects,
+            background=background,
+            labels=labels,
+            stamp_ns=frame_set.stamp_ns,
+            sequence=frame_set.sequence,
+            frame_id=frame_set.frame_id,
+            missing_cameras=frame_set.missing_cameras,
+            timings={"encode": encoded - start, "render": rendered - encoded, "postprocess": done - rendered},
+        )
+
+    def _validate(self, frame_set: FrameSet) -> None:
+        validate_frame_set(frame_set, self.max_views)
+        if self.rig is not None:
+            unknown = [name for name in frame_set.frames if name not in self.rig.camera_names]
+            if unknown:
+                raise PerceptionInputError(
+                    f"frame set {frame_set.sequence}: camera(s) {unknown} are not in rig {self.rig.name!r} "
+                    f"(it has {list(self.rig.camera_names)})"
+                )
+
+    def _warm_start_slots(self) -> torch.Tensor | None:
+        return self._previous_slots if self.config.warm_start else None
+
+    def _source_views(self, views: list[PreparedView]) -> SourceViews:
+        """[1, V, ...] model input; poses in model units."""
+        images = np.stack([view.image for view in views]).astype(np.float32) / 255.0
+        intrinsics = np.stack([view.pinhole.K for view in views])
+        poses = self.scene_box.pose_to_model(np.stack([view.pinhole.cam_to_world for view in views]))
+        return SourceViews(
+            images=batch_tensor(images, self._device).permute(0, 1, 4, 2, 3),
+            intrinsics=batch_tensor(intrinsics, self._device),
+            cam_to_world=batch_tensor(poses, self._device),
+            view_mask=torch.ones(1, len(views), dtype=torch.bool, device=self._device),
+        )
+
+    def _render(self, encoding, cameras) -> list[ViewRender]:
+        interval, chunk = self._ray_interval(), self.config.chunk_size
+        if self._fine_model is None:
+            return render_views(self.model, encoding, cameras, self.scene_box, interval, chunk)
+        sampling = self.config.surface_sampling
+        return render_views_surface_guided(self.model, self._fine_model, encoding, cameras, self.scene_box, interval, chunk, sampling)
+
+    def _ray_interval(self) -> RayInterval:
+        box = 1.0 + self.config.box_margin if self.config.clip_rays_to_box else None
+        return RayInterval(self.preset.data.near, self.preset.data.far, box)
+
+    def _postprocess(
+        self, views: list[PreparedView], renders: list[ViewRender], frame_set: FrameSet
+    ) -> tuple[tuple[ObjectResult, ...], ObjectResult | None, dict[str, np.ndarray]]:
+        evidence = [_SlotEvidence.of(view, render, self.config) for view, render in zip(views, renders)]
+        num_slots = renders[0].slot_probs.shape[-1]
+        pixel_counts = sum(np.bincount(e.render_labels.ravel(), minlength=num_slots) for e in evidence)
+        candidates = [slot for slot in range(1, num_slots) if pixel_counts[slot] >= self.config.min_pixels]
+        clouds = {slot: clean_cloud(_slot_cloud(slot, evidence), self.config.cloud) for slot in candidates}
+        kept = [slot for slot in candidates if len(clouds[slot])]
+        track_ids = self.tracker.update([Detection(clouds[slot].points) for slot in kept], frame_set.sequence, frame_set.stamp_ns)
+        objects = tuple(
+            object_result(track_id, slot, clouds[slot], _native_masks(slot, evidence), _slot_confidence(slot, evidence))
+            for track_id, slot in zip(track_ids, kept)
+        )
+        return objects, self._background(evidence), _label_images(evidence, objects)
+
+    def _background(self, evidence: list["_SlotEvidence"]) -> ObjectResult | None:
+        """Slot 0 is the table by the locality constraint; publish it only if it is a plane."""
+        cloud = clean_cloud(_slot_cloud(0, evidence), self.config.cloud)
+        if len(cloud) < 3 or fit_plane(cloud.points, self.config.cloud).inlier_ratio < self.config.plane_inlier_ratio:
+            return None
+        return object_result(0, 0, cloud, _native_masks(0, evidence), _slot_confidence(0, evidence))
+
+
+def _with_points_per_ray(model, points_per_ray: int):
+    """The same network (shared weights, eval mode) sampling another number of points per ray.
+
+    Nothing in the model's weights depends on the number of samples; only its sampler does.
+    """
+    sampling = dataclasses.replace(model.config.sampling, num_points=points_per_ray)
+    twin = type(model)(dataclasses.replace(model.config, sampling=sampling))
+    twin.load_state_dict(model.state_dict(), assign=True)
+    return twin.eval()
+
+
+@dataclass(frozen=True, eq=False)
+class _SlotEvidence:
+    """One camera's rendered evidence, prepared once and shared by every slot.
+
+    render_labels: (h, w) argmax slot; label_probs: (h, w, K); surface_points: (h*w, 3) metres;
+    colors: (h*w, 3) uint8; usable: (h, w) pixels whose opacity passes the threshold.
+    native_labels: (H, W) argmax slot at the camera's native resolution.
+    """
+
+    name: str
+    render: ViewRender
+    render_labels: np.ndarray
+    label_probs: np.ndarray
+    surface_points: np.ndarray
+    colors: np.ndarray
+    usable: np.ndarray
+    native_labels: np.ndarray
+    slot_prob_threshold: float
+
+    @staticmethod
+    def of(view: PreparedView, render: ViewRender, config: PerceptionConfig) -> "_SlotEvidence":
+        probs = label_probabilities(render)
+        camera = render.camera
+        colors = cv2.resize(view.image, (camera.width, camera.height), interpolation=cv2.INTER_AREA).reshape(-1, 3)
+        usable = (render.opacity >= config.opacity_threshold) & np.isfinite(render.distance)
+        return _SlotEvidence(
+            name=view.name,
+            render=render,
+            render_labels=probs.argmax(axis=-1),
+            label_probs=probs,
+            surface_points=points_along_rays(camera, np.nan_to_num(render.distance)),
+            colors=colors,
+            usable=usable,
+            native_labels=native_label_probabilities(probs, camera, view.native).argmax(axis=-1),
+            slot_prob_threshold=config.slot_prob_threshold,
+        )
+
+    def cloud(self, slot: int) -> Cloud:
+        keep = (self.render_labels == slot) & self.usable & (self.render.slot_probs[..., slot] >= self.slot_prob_threshold)
+        keep = keep.ravel()
+        confidence = (self.render.opacity * self.render.slot_probs[..., slot]).ravel()[keep]
+        return Cloud(self.surface_points[keep], self.colors[keep], confidence.astype(np.float32))
+
+
+def _slot_cloud(slot: int, evidence: list[_SlotEvidence]) -> Cloud:
+    """The raw cloud of one slot fused over all cameras."""
+    return Cloud.concatenate([e.cloud(slot) for e in evidence])
+
+
+def _native_masks(slot: int, evidence: list[_SlotEvidence]) -> dict[str, np.ndarray]:
+    return {e.name: e.native_labels == slot for e in evidence}
+
+
+def _slot_confidence(slot: int, evidence: list[_SlotEvidence]) -> float:
+    """Mean label probability over the slot's render pixels in all cameras."""
+    values = np.concatenate([e.label_probs[..., slot][e.render_labels == slot] for e in evidence])
+    return float(values.mean()) if values.size else 0.0
+
+
+def _label_images(evidence: list[_SlotEvidence], objects: tuple[ObjectResult, ...]) -> dict[str, np.ndarray]:
+    """camera -> (H, W) uint16 track ids; background and dropped slots are 0."""
+    labels = {}
+    for e in evidence:
+        image = np.zeros(e.native_labels.shape, dtype=np.uint16)
+        for obj in objects:
+            image[e.native_labels == obj.slot] = obj.track_id
+        labels[e.name] = image
+    return labels

@@ -1,0 +1,200 @@
+"""Rendering the encoded scene back into each source camera, at a low resolution.
+
+All cameras' rays go through the model in one batch (chunked), confined to the scene box:
+outside it there is nothing to find, so the model's fixed number of samples per ray is spent
+where the objects and the table are, and rays that miss the box are not rendered at all.
+Optionally (`SurfaceSampling`) a cheap coarse pass finds the surfaces first and the full-
+resolution pass samples only near them, with far fewer points per ray.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.geometry.scene_box import SceneBox
+from slotlifter_node.types import Rays, SceneEncoding
+
+
+@dataclass(frozen=True)
+class RayInterval:
+    """Where along the rays samples go, model units."""
+
+    near: float
+    """Ray start (the preset's `data.near`)."""
+    far: float
+    """Ray end (the preset's `data.far`)."""
+    box_half_extent: float | None
+    """Clip rays to the cube [-b, b]^3 of model units; None renders [near, far] whole."""
+
+
+@dataclass(frozen=True, eq=False)
+class ViewRender:
+    """What the model says about one camera, at that camera's (render) resolution.
+
+    camera: the pinhole render camera (h x w).
+    distance: (h, w) metres from the camera centre to the surface along each pixel's ray;
+        NaN where the ray missed the box or hit nothing.
+    opacity: (h, w) in [0, 1]; 0 where not rendered.
+    slot_probs: (h, w, K) per slot (0 = background), sums to 1.
+    """
+
+    camera: Camera
+    distance: np.ndarray
+    opacity: np.ndarray
+    slot_probs: np.ndarray
+
+
+@dataclass(frozen=True)
+class SurfaceSampling:
+    """Two passes instead of one: a coarse pass at 1/`coarse_factor` of the render resolution,
+    with the model's own samples per ray, finds where the surfaces are; the full-resolution pass
+    then spends only `fine_points` samples per ray, within `window` of those surfaces."""
+
+    fine_points: int
+    """Samples per ray of the full-resolution pass."""
+    coarse_factor: int = 4
+    """The coarse pass renders (h / this) x (w / this) pixels per camera."""
+    window: float = 0.15
+    """Model units before the nearest and beyond the farthest surface of a pixel's coarse neighbourhood."""
+    min_opacity: float = 0.02
+    """Pixels whose coarse neighbourhood stays below this opacity are empty and not rendered again."""
+
+    def __post_init__(self) -> None:
+        if self.fine_points < 1 or self.coarse_factor < 1:
+            raise ValueError(f"SurfaceSampling: fine_points and coarse_factor must be >= 1, got {self.fine_points}, {self.coarse_factor}")
+        if self.window < 0 or not 0.0 <= self.min_opacity <= 1.0:
+            raise ValueError(f"SurfaceSampling: need window >= 0 and min_opacity in [0, 1], got {self.window}, {self.min_opacity}")
+
+
+@torch.inference_mode()
+def render_views(
+    model,
+    encoding: SceneEncoding,
+    cameras: list[Camera],
+    scene_box: SceneBox,
+    interval: RayInterval,
+    chunk_size: int,
+) -> list[ViewRender]:
+    """Depth, opacity and slot probabilities at every pixel of every camera (one model batch)."""
+    origins, directions, near, far = _camera_rays(cameras, scene_box, interval)
+    surface, opacity, slot_probs = _render(model, encoding, origins, directions, near, far, chunk_size)
+    return _split_per_camera(cameras, scene_box.distance_to_world(surface), opacity, slot_probs)
+
+
+@torch.inference_mode()
+def render_views_surface_guided(
+    model,
+    fine_model,
+    encoding: SceneEncoding,
+    cameras: list[Camera],
+    scene_box: SceneBox,
+    interval: RayInterval,
+    chunk_size: int,
+    sampling: SurfaceSampling,
+) -> list[ViewRender]:
+    """`render_views` in two passes (see `SurfaceSampling`); fine_model samples `fine_points` per ray."""
+    coarse_cameras = [c.resized(max(1, c.width // sampling.coarse_factor), max(1, c.height // sampling.coarse_factor)) for c in cameras]
+    coarse = _render(model, encoding, *_camera_rays(coarse_cameras, scene_box, interval), chunk_size)
+    coarse_views = _split_flat(coarse_cameras, coarse[0], coarse[1])  # surface and opacity
+    windows = [_fine_window(view, camera, sampling) for view, camera in zip(coarse_views, cameras)]
+    origins, directions, near, far = _camera_rays(cameras, scene_box, interval)
+    window_near = np.concatenate([w[0] for w in windows])
+    window_far = np.concatenate([w[1] for w in windows])
+    near, far = np.maximum(near, window_near), np.minimum(far, window_far)
+    surface, opacity, slot_probs = _render(fine_model, encoding, origins, directions, near, far, chunk_size)
+    return _split_per_camera(cameras, scene_box.distance_to_world(surface), opacity, slot_probs)
+
+
+def _fine_window(coarse: tuple[np.ndarray, np.ndarray], camera: Camera, sampling: SurfaceSampling) -> tuple[np.ndarray, np.ndarray]:
+    """Per full-resolution pixel (h*w,): the ray interval around its 3x3 coarse neighbourhood's surfaces.
+
+    Empty neighbourhoods get an empty interval (near > far), so they are not rendered.
+    """
+    surface, opacity = coarse
+    kernel = np.ones((3, 3), np.uint8)
+    occupied = opacity >= sampling.min_opacity
+    nearest = cv2.erode(np.where(occupied, surface, np.inf).astype(np.float32), kernel, borderType=cv2.BORDER_REPLICATE)
+    farthest = cv2.dilate(np.where(occupied, surface, -np.inf).astype(np.float32), kernel, borderType=cv2.BORDER_REPLICATE)
+    size = (camera.width, camera.height)
+    nearest = cv2.resize(nearest, size, interpolation=cv2.INTER_NEAREST).reshape(-1)
+    farthest = cv2.resize(farthest, size, interpolation=cv2.INTER_NEAREST).reshape(-1)
+    return nearest - sampling.window, farthest + sampling.window
+
+
+def _render(model, encoding: SceneEncoding, origins, directions, near, far, chunk_size: int):
+    """Model output for rays (R,) with near < far; the others count as empty background.
+
+    Returns surface distance (R,) model units (NaN = none), opacity (R,), slot_probs (R, K).
+    """
+    hit = far > near
+    num_slots = encoding.slots.shape[1] - 1  # slot_probs leave out the empty slot
+    opacity = np.zeros(len(hit), dtype=np.float32)
+    slot_probs = np.zeros((len(hit), num_slots), dtype=np.float32)
+    slot_probs[:, 0] = 1.0  # what is not rendered is background
+    surface = np.full(len(hit), np.nan, dtype=np.float64)
+    if hit.any():
+        device = encoding.slots.device
+        rays = Rays(*(batch_tensor(array[hit], device) for array in (origins, directions, near, far)))
+        output = model.render_rays(encoding, rays, chunk_size=chunk_size)
+        opacity[hit] = output.opacity[0].float().cpu().numpy()
+        slot_probs[hit] = output.slot_probs[0].float().cpu().numpy()
+        surface[hit] = _surface_distance(output.depth[0].double().cpu().numpy(), opacity[hit], far[hit])
+    return surface, opacity, slot_probs
+
+
+def batch_tensor(array: np.ndarray, device: torch.device) -> torch.Tensor:
+    """(R, ...) numpy -> [1, R, ...] float32 tensor."""
+    return torch.as_tensor(array, dtype=torch.float32, device=device).unsqueeze(0)
+
+
+def _surface_distance(expected_depth: np.ndarray, opacity: np.ndarray, far: np.ndarray) -> np.ndarray:
+    """The model's depth counts the missing opacity at `far`; undo that to get the surface.
+
+    (R,) model units. Rays with hardly any opacity have no surface: NaN.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        surface = (expected_depth - (1.0 - opacity) * far) / opacity
+    return np.where(opacity > 1e-3, surface, np.nan)
+
+
+def _camera_rays(cameras: list[Camera], scene_box: SceneBox, interval: RayInterval):
+    """Rays of all pixels of all cameras (row-major, camera after camera) in model units."""
+    rays = [camera.pixel_rays() for camera in cameras]
+    origins = scene_box.points_to_model(np.concatenate([o for o, _ in rays]))
+    directions = np.concatenate([d for _, d in rays])
+    near = np.full(len(origins), interval.near)
+    far = np.full(len(origins), interval.far)
+    if interval.box_half_extent is not None:
+        entry, exit_ = _cube_intersection(origins, directions, interval.box_half_extent)
+        near, far = np.maximum(near, entry), np.minimum(far, exit_)
+    return origins, directions, near, far
+
+
+def _cube_intersection(origins: np.ndarray, directions: np.ndarray, half_extent: float) -> tuple[np.ndarray, np.ndarray]:
+    """Slab test: entry and exit distances (R,) of rays through [-b, b]^3 (exit < entry = miss)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t_low = (-half_extent - origins) * inverse
+        t_high = (half_extent - origins) * inverse
+    entry = np.nanmax(np.minimum(t_low, t_high), axis=1)
+    exit_ = np.nanmin(np.maximum(t_low, t_high), axis=1)
+    return entry, exit_
+
+
+def _split_flat(cameras: list[Camera], *arrays: np.ndarray) -> list[tuple[np.ndarray, ...]]:
+    """Per camera, each flat (R, ...) array reshaped to (h, w, ...)."""
+    views, start = [], 0
+    for camera in cameras:
+        stop = start + camera.width * camera.height
+        views.append(tuple(a[start:stop].reshape(camera.height, camera.width, *a.shape[1:]) for a in arrays))
+        start = stop
+    return views
+
+
+def _split_per_camera(cameras: list[Camera], distance, opacity, slot_probs) -> list[ViewRender]:
+    return [ViewRender(camera, *view) for camera, view in zip(cameras, _split_flat(cameras, distance, opacity, slot_probs))]

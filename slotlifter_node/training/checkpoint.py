@@ -1,0 +1,161 @@
+"""Checkpoints: the model's weights with the resolved config that built them, plus (for
+training) optimiser, step and random-number states so that `--resume` continues exactly.
+
+A checkpoint is one `torch.save` file holding a plain dict:
+    format: "slotlifter-checkpoint"    version: CHECKPOINT_VERSION
+    config: `preset_to_dict(preset)`   model: state dict (float32, or float16 when exported)
+    step: optimiser steps done         optimizer / rng: None in exported (shipping) files
+It is read with `weights_only=True`, so loading a checkpoint never runs pickled code.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from slotlifter_node.config import Preset
+from slotlifter_node.model.presets import PresetError, preset_from_dict, preset_to_dict
+from slotlifter_node.model.slotlifter import SlotLifter
+
+CHECKPOINT_FORMAT = "slotlifter-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be used: unreadable, of another version, or for another config."""
+
+
+@dataclass(frozen=True, eq=False)
+class TrainingState:
+    """What a checkpoint holds besides the model: step, optimiser and RNG states (None when
+    the file is an export without them)."""
+
+    step: int
+    optimizer: dict | None
+    rng: dict | None
+
+
+def capture_rng_state() -> dict:
+    """The python, numpy and torch (CPU and every CUDA device) generator states."""
+    numpy_state = np.random.get_state()
+    return {
+        "python": random.getstate(),
+        "numpy": (numpy_state[0], torch.from_numpy(numpy_state[1].astype(np.int64)), *numpy_state[2:]),
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+    }
+
+
+def restore_rng_state(state: dict) -> None:
+    random.setstate(_as_tuples(state["python"]))
+    kind, key, *rest = state["numpy"]
+    np.random.set_state((kind, key.numpy().astype(np.uint32), *rest))
+    torch.set_rng_state(state["torch"])
+    if state["cuda"] and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def _as_tuples(value):
+    # python's random state is nested tuples; a round trip may turn them into lists
+    return tuple(_as_tuples(item) for item in value) if isinstance(value, (list, tuple)) else value
+
+
+def save_checkpoint(
+    path: str | Path,
+    model: torch.nn.Module,
+    preset: Preset,
+    *,
+    step: int,
+    optimizer: torch.optim.Optimizer | None = None,
+    rng: dict | None = None,
+    half: bool = False,
+) -> Path:
+    """Write a checkpoint atomically (a crash mid-write never leaves a truncated file behind).
+
+    half: store the weights as float16 (the shipping export; loading casts them back).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    weights = {name: (tensor.half() if half and tensor.is_floating_point() else tensor).detach().cpu() for name, tensor in model.state_dict().items()}
+    content = {
+        "format": CHECKPOINT_FORMAT,
+        "version": CHECKPOINT_VERSION,
+        "config": preset_to_dict(preset),
+        "model": weights,
+        "step": int(step),
+        "optimizer": optimizer.state_dict() if optimizer is not None else None,
+        "rng": rng,
+    }
+    temporary = path.with_name(path.name + ".tmp")
+    torch.save(content, temporary)
+    os.replace(temporary, path)
+    return path
+
+
+def load_checkpoint(
+    path: str | Path, map_location: str | torch.device = "cpu", *, expected: Preset | None = None
+) -> tuple[SlotLifter, Preset, TrainingState]:
+    """The model (float32, on `map_location`), the preset it was trained with, and its state.
+
+    expected: the preset the caller means to use; a checkpoint whose model config differs
+    fails naming the differing fields (the weights would not fit, or mean something else).
+    """
+    path = Path(path)
+    content = _read(path, map_location)
+    try:
+        preset = preset_from_dict(content["config"])
+    except PresetError as error:
+        raise CheckpointError(f"{path}: its config is not valid for this version of the code: {error}") from None
+    if expected is not None:
+        _check_same_model(path, preset, expected)
+    model = SlotLifter(preset.model)
+    try:
+        model.load_state_dict(content["model"])
+    except RuntimeError as error:
+        raise CheckpointError(f"{path}: weights do not fit the model its config describes: {error}") from None
+    model.to(map_location)
+    return model, preset, TrainingState(step=int(content["step"]), optimizer=content["optimizer"], rng=content["rng"])
+
+
+def export_half(source: str | Path, destination: str | Path) -> Path:
+    """A float16, optimiser-free copy of a checkpoint for shipping (about a quarter the size)."""
+    model, preset, state = load_checkpoint(source)
+    return save_checkpoint(destination, model, preset, step=state.step, half=True)
+
+
+def _read(path: Path, map_location) -> dict:
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        content = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as error:  # torch raises several unrelated types for a damaged file
+        raise CheckpointError(f"{path}: not a readable checkpoint (corrupt or truncated?): {type(error).__name__}: {error}") from None
+    if not isinstance(content, dict) or content.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{path}: not a SlotLifter checkpoint (no '{CHECKPOINT_FORMAT}' header)")
+    if content.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(
+            f"{path}: checkpoint format version {content.get('version')!r}, this code reads version {CHECKPOINT_VERSION}"
+        )
+    missing = [key for key in ("config", "model", "step", "optimizer", "rng") if key not in content]
+    if missing:
+        raise CheckpointError(f"{path}: checkpoint lacks {missing}")
+    return content
+
+
+def _check_same_model(path: Path, found: Preset, expected: Preset) -> None:
+    differences = _differences(preset_to_dict(found)["model"], preset_to_dict(expected)["model"], "model")
+    if differences:
+        listed = "; ".join(f"{key}: checkpoint {a!r}, requested {b!r}" for key, a, b in differences)
+        raise CheckpointError(f"{path}: trained with preset {found.name!r}, whose model differs from the requested {expected.name!r}: {listed}")
+
+
+def _differences(found, expected, prefix: str) -> list[tuple[str, object, object]]:
+    if isinstance(found, dict) and isinstance(expected, dict):
+        keys = list(dict.fromkeys([*found, *expected]))
+        return [d for key in keys for d in _differences(found.get(key), expected.get(key), f"{prefix}.{key}")]
+    return [] if found == expected else [(prefix, found, expected)]

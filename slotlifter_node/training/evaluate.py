@@ -1,0 +1,237 @@
+"""Evaluation as the paper reports it: render every pixel of held-out views and score them.
+
+Input (source) views give ARI, FG-ARI and mIoU of the segmentation; novel views give PSNR and
+SSIM of the colours and NV-ARI, NV-FG-ARI and NV-mIoU. The predicted segment of a pixel is its
+argmax slot; scores are per image, averaged per scene, then over scenes. The trainer's
+validation uses the same code on a few val scenes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, SceneSource, open_scenes
+from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
+from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.geometry.rig import Rig, load_rig
+from slotlifter_node.training import metrics
+from slotlifter_node.training.checkpoint import load_checkpoint
+from slotlifter_node.training.visualize import panel, save_png
+from slotlifter_node.types import SceneEncoding
+
+
+@dataclass(frozen=True, eq=False)
+class ViewPrediction:
+    """What the model rendered for one full view: rgb (H, W, 3) in [0, 1], depth (H, W) model
+    units, segmentation (H, W) int argmax slot (0 = the background slot)."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    segmentation: np.ndarray
+
+
+@dataclass(frozen=True)
+class SceneScores:
+    """Per-view scores of one scene (None where a view has nothing to score, e.g. FG-ARI of a
+    view showing no object). The first three are on novel views, the rest as named."""
+
+    scene_id: str
+    psnr: tuple[float, ...]
+    ssim: tuple[float, ...]
+    nv_ari: tuple[float | None, ...]
+    nv_fg_ari: tuple[float | None, ...]
+    nv_miou: tuple[float | None, ...]
+    ari: tuple[float | None, ...]
+    fg_ari: tuple[float | None, ...]
+    miou: tuple[float | None, ...]
+
+
+@dataclass(frozen=True)
+class MetricSummary:
+    """Every metric averaged per scene, then over scenes; None when no view could be scored."""
+
+    psnr: float | None
+    ssim: float | None
+    nv_ari: float | None
+    nv_fg_ari: float | None
+    nv_miou: float | None
+    ari: float | None
+    fg_ari: float | None
+    miou: float | None
+
+
+@torch.no_grad()
+def render_view(model, encoding: SceneEncoding, view: FullView, near: float, far: float, chunk_size: int) -> ViewPrediction:
+    """Render every pixel of `view` from a batch-of-one encoding (model in eval mode)."""
+    rays = view.target.rays(near, far).to(encoding.slots.device)
+    output = model.render_rays(encoding, rays, chunk_size=chunk_size)
+    shape = (view.height, view.width)
+    return ViewPrediction(
+        rgb=output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
+        depth=output.depth[0].float().cpu().numpy().reshape(shape),
+        segmentation=output.slot_probs[0].argmax(dim=-1).cpu().numpy().reshape(shape),
+    )
+
+
+@torch.no_grad()
+def score_scene(
+    model, scene: FullScene, near: float, far: float, *, chunk_size: int = 4096, views_per_role: int | None = None
+) -> tuple[SceneScores, list[tuple[FullView, ViewPrediction]]]:
+    """Scores of one scene and the renders they came from.
+
+    views_per_role: score only the first this many source and novel views (cheap validation).
+    """
+    device = next(model.parameters()).device
+    encoding = model.encode_scene(scene.source.batched().to(device))
+    source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
+    novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
+    rendered = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in source_views + novel_views]
+    source_part, novel_part = rendered[: len(source_views)], rendered[len(source_views) :]
+
+    def gt_rgb(view: FullView) -> torch.Tensor:
+        return view.target.rgb.reshape(view.height, view.width, 3)
+
+    def gt_instance(view: FullView) -> np.ndarray:
+        return view.target.instance.numpy().reshape(view.height, view.width)
+
+    scores = SceneScores(
+        scene_id=scene.scene_id,
+        psnr=tuple(metrics.psnr(torch.from_numpy(p.rgb), gt_rgb(v)) for v, p in novel_part),
+        ssim=tuple(metrics.ssim(torch.from_numpy(p.rgb).permute(2, 0, 1), gt_rgb(v).permute(2, 0, 1)) for v, p in novel_part),
+        nv_ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.segmentation) for v, p in novel_part),
+        nv_fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.segmentation) for v, p in novel_part),
+        nv_miou=tuple(metrics.matched_miou(gt_instance(v), p.segmentation) for v, p in novel_part),
+        ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.segmentation) for v, p in source_part),
+        fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.segmentation) for v, p in source_part),
+        miou=tuple(metrics.matched_miou(gt_instance(v), p.segmentation) for v, p in source_part),
+    )
+    return scores, rendered
+
+
+def summarise(scores: list[SceneScores]) -> MetricSummary:
+    values = {f.name: metrics.scene_average([list(getattr(s, f.name)) for s in scores]) for f in fields(MetricSummary)}
+    return MetricSummary(**values)
+
+
+# ---------------------------------------------------------------- evaluating a checkpoint
+
+
+class RigScenes:
+    """Stored scenes seen through another rig (issue 9.3): each scene's source cameras are
+    replaced by the rig's cameras (at the data set's image size), its novel cameras are kept,
+    and every view is rendered afresh from the scene's stored objects by `render`.
+
+    render: (scene meta, cameras) -> {camera name: ViewImages}; the simulator's `rerender`.
+    """
+
+    def __init__(self, base: SceneSource, rig: Rig, image_size: tuple[int, int], render: Callable) -> None:
+        width, height = image_size
+        self.base = base
+        self.rig = rig
+        self.cameras = tuple(camera.resized(width, height) for camera in rig.cameras)
+        self.render = render
+        self._cached: tuple[int, dict] | None = None
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def meta(self, index: int) -> SceneMeta:
+        stored = self.base.meta(index)
+        novel = stored.novel_cameras
+        names = {camera.name for camera in self.cameras} & {camera.name for camera in novel}
+        if names:
+            raise ValueError(f"rig {self.rig.name!r}: camera names {sorted(names)} clash with the stored novel views")
+        return replace(stored, cameras=self.cameras + novel, roles=("source",) * len(self.cameras) + ("novel",) * len(novel), scene_box=self.rig.scene_box)
+
+    def view(self, index: int, camera: Camera) -> ViewImages:
+        # one render call per scene: the renderer builds its scene once for all cameras
+        if self._cached is None or self._cached[0] != index:
+            meta = self.meta(index)
+            self._cached = (index, self.render(self.base.meta(index), meta.cameras))
+        return self._cached[1][camera.name]
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    """The command line of `slotlifter eval`."""
+
+    checkpoint: Path
+    data: Path
+    split: str = "test"
+    rig: Path | None = None
+    out: Path | None = None
+    scenes: int | None = None
+    """Evaluate only the first this many scenes of the split (None = all)."""
+    device: str = "cpu"
+    chunk_size: int = 4096
+
+
+@dataclass(frozen=True)
+class EvalReport:
+    checkpoint: str
+    preset: str
+    step: int
+    data: str
+    split: str
+    rig: str | None
+    summary: MetricSummary
+    scenes: tuple[SceneScores, ...]
+
+
+def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport:
+    """Score a checkpoint on a split; with `out`, write report.json and a PNG panel per scene.
+
+    render: the re-renderer `RigScenes` needs when `options.rig` is set.
+    """
+    device = torch.device(options.device)
+    if device.type == "cpu":
+        torch.set_flush_denormal(True)
+    model, preset, state = load_checkpoint(options.checkpoint, map_location=device)
+    model.eval()
+    dataset = _eval_dataset(options, preset, render)
+    count = len(dataset) if options.scenes is None else min(options.scenes, len(dataset))
+    scores = []
+    for index in tqdm(range(count), desc=f"eval {options.split}", unit="scene"):
+        scene_scores, rendered = score_scene(model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size)
+        scores.append(scene_scores)
+        if options.out is not None:
+            save_png(options.out / "panels" / f"{scene_scores.scene_id}.png", _scene_panel(rendered, dataset.near, dataset.far))
+    report = EvalReport(
+        checkpoint=str(options.checkpoint),
+        preset=preset.name,
+        step=state.step,
+        data=str(options.data),
+        split=options.split,
+        rig=None if options.rig is None else str(options.rig),
+        summary=summarise(scores),
+        scenes=tuple(scores),
+    )
+    if options.out is not None:
+        (options.out / "report.json").write_text(json.dumps(asdict(report), indent=2))
+    return report
+
+
+def _eval_dataset(options: EvalOptions, preset, render: Callable | None) -> SceneRayDataset:
+    scenes = open_scenes(options.data, options.split, num_source_views=preset.data.num_source_views)
+    if options.rig is not None:
+        if render is None:
+            raise ValueError("evaluating through another rig needs a renderer (the simulator's rerender)")
+        scenes = RigScenes(scenes, load_rig(options.rig), read_dataset_index(options.data).image_size, render)
+    single_view = preset.model.lifting.view_aggregation == "single"
+    return SceneRayDataset(scenes, preset.data, ray_batch=1, max_source_views=1 if single_view else None)
+
+
+def _scene_panel(rendered: list[tuple[FullView, ViewPrediction]], near: float, far: float) -> np.ndarray:
+    """One panel row per view (source views first), stacked."""
+    rows = [
+        panel(view.target.rgb.numpy().reshape(view.height, view.width, 3), p.rgb, p.depth, p.segmentation, near, far)
+        for view, p in rendered
+    ]
+    return np.concatenate(rows, axis=0)

@@ -1,0 +1,17 @@
+"""The optimiser: Lion (Chen et al. 2023) from the `lion-pytorch` package, as the paper uses."""
+
+from __future__ import annotations
+
+import torch
+from lion_pytorch import Lion
+
+
+def build_optimizer(parameters, lr: float, weight_decay: float) -> torch.optim.Optimizer:
+    """Lion with the paper's betas (0.9, 0.99). The learning rate set here is only the initial
+    value: the trainer writes each step's scheduled rate into the parameter groups."""
+    return Lion(parameters, lr=lr, betas=(0.9, 0.99), weight_decay=weight_decay)
+
+
+def set_learning_rate(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    for group in optimizer.param_groups:
+        group["lr"] = lr

@@ -1,0 +1,307 @@
+"""`slotlifter train`: the training loop, plain and top to bottom (spec section 4).
+
+Per step t: draw this step's scenes and rays, compute the annealed values of step t (learning
+rate, slot noise, lift keep-ratio, locality box), render the rays, MSE on their colours (coarse
+and fine averaged; optionally a depth term), clip the gradient, take a Lion step. Every
+`val_every` steps the main process validates and logs; every `checkpoint_every` steps, on
+SIGINT/SIGTERM and at the end it writes a checkpoint that `--resume` continues from exactly.
+
+Run folder: config.yaml (the resolved preset), metrics.jsonl (a row per validation),
+tensorboard/, checkpoints/step_NNNNNNN.pt (the last few) and checkpoints/best.pt (best val FG-ARI).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import signal
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+import yaml
+from torch import Tensor, nn
+from torch.nn.parallel import DistributedDataParallel
+
+from slotlifter_node.config import Preset
+from slotlifter_node.data.datasets import Batch, SceneRayDataset, make_collate, open_scenes
+from slotlifter_node.model.presets import load_preset, preset_to_dict
+from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.training import checkpoint as ckpt
+from slotlifter_node.training.distributed import (
+    DistributedContext,
+    StepBatchSampler,
+    any_rank,
+    init_distributed,
+    mean_over_ranks,
+    shutdown_distributed,
+)
+from slotlifter_node.training.monitor import RunMonitor, StepLosses
+from slotlifter_node.training.optim import build_optimizer, set_learning_rate
+from slotlifter_node.training.schedules import StepSchedule, schedule_at
+from slotlifter_node.types import RenderOutput
+
+RAY_ROLES = {"all": ("source", "novel"), "source": ("source",), "novel": ("novel",)}
+
+
+@dataclass(frozen=True)
+class TrainOptions:
+    """The command line of `slotlifter train`."""
+
+    preset: str
+    data: Path
+    out: Path
+    resume: bool = False
+    steps: int | None = None
+    """Overrides train.max_steps (e.g. to extend a finished run with --resume)."""
+    config: Path | None = None
+    """YAML file of nested preset overrides, e.g. {train: {lr: 1.0e-4}}."""
+    device: str = "cpu"
+    compile: bool = False
+    workers: int = 0
+    """DataLoader worker processes (0 = load in the training process)."""
+
+
+def train(options: TrainOptions) -> int:
+    """Run (or resume) training; returns the number of steps done when it stopped."""
+    context = init_distributed(options.device)
+    if context.device.type == "cpu":
+        torch.set_flush_denormal(True)
+    try:
+        return _train(options, context)
+    finally:
+        shutdown_distributed()
+
+
+def _train(options: TrainOptions, context: DistributedContext) -> int:
+    preset = _resolve_preset(options)
+    train_cfg = preset.train
+    model, optimizer, step = _model_and_optimizer(options, preset, context)
+    loader = _train_loader(options.data, preset, context, step, options.workers)
+    render_step = _wrap(model, context, options.compile)
+    monitor = _monitor(options, preset, context, step)
+    with _StopRequest() as stop:
+        for batch in loader:
+            schedule = schedule_at(step, train_cfg)
+            set_learning_rate(optimizer, schedule.lr)
+            batch = batch.to(context.device)
+            with _autocast(context.device):
+                output = render_step(batch, schedule)
+            loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
+            optimizer.step()
+            step += 1
+            losses = _step_losses(loss, colour_loss, depth_loss, grad_norm, context)  # every rank joins the reduction
+            if monitor is not None:
+                monitor.after_step(step, losses, schedule)
+                if step % train_cfg.val_every == 0:
+                    _keep_best(monitor.validate(model, step), options.out, model, preset, step)
+            stopping = any_rank(stop.requested, context)
+            if context.is_main and (step % train_cfg.checkpoint_every == 0 or stopping or step == train_cfg.max_steps):
+                _save_step_checkpoint(options.out, model, preset, step, optimizer, train_cfg.keep_checkpoints)
+            if stopping:
+                break
+    if monitor is not None:
+        monitor.close()
+    return step
+
+
+# ---------------------------------------------------------------- one step
+
+
+class _RenderStep(nn.Module):
+    """encode_scene + render_rays as one forward, so that DDP (which hooks `forward`) and
+    torch.compile see the whole step."""
+
+    def __init__(self, model: SlotLifter) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, batch: Batch, schedule: StepSchedule) -> RenderOutput:
+        encoding = self.model.encode_scene(batch.source, slot_noise=schedule.slot_noise)
+        return self.model.render_rays(encoding, batch.rays, lift_keep_ratio=schedule.lift_keep_ratio, background_box=schedule.background_box)
+
+
+def training_loss(output: RenderOutput, batch: Batch, depth_weight: float) -> tuple[Tensor, Tensor, Tensor | None]:
+    """(total, colour, depth) losses. Colour: MSE, coarse and fine passes averaged. Depth:
+    L1 on distance along the ray where the ground truth has a surface (robust to the large
+    errors at object silhouettes); None when its weight is 0."""
+    passes = [output] if output.coarse is None else [output, output.coarse]
+    colour = torch.stack([F.mse_loss(p.rgb.float(), batch.target_rgb) for p in passes]).mean()
+    if depth_weight == 0:
+        return colour, colour, None
+    has_surface = torch.isfinite(batch.target_depth)
+    depth = torch.stack([(p.depth.float() - batch.target_depth)[has_surface].abs().mean() for p in passes]).mean()
+    return colour + depth_weight * depth, colour, depth
+
+
+def _step_losses(loss: Tensor, colour: Tensor, depth: Tensor | None, grad_norm: Tensor, context: DistributedContext) -> StepLosses:
+    colour_mse = mean_over_ranks(colour.item(), context)
+    return StepLosses(
+        total=mean_over_ranks(loss.item(), context),
+        colour=colour_mse,
+        depth=None if depth is None else mean_over_ranks(depth.item(), context),
+        psnr=-10.0 * torch.log10(torch.tensor(max(colour_mse, 1e-10))).item(),
+        grad_norm=float(grad_norm),
+    )
+
+
+def _autocast(device: torch.device):
+    """bf16 autocast on CUDA; full precision on CPU (CPU bf16 is slower here, not faster)."""
+    if device.type == "cuda":
+        return torch.autocast("cuda", dtype=torch.bfloat16)
+    return contextlib.nullcontext()
+
+
+# ---------------------------------------------------------------- setup
+
+
+def _resolve_preset(options: TrainOptions) -> Preset:
+    overrides = {}
+    if options.config is not None:
+        overrides = yaml.safe_load(Path(options.config).read_text()) or {}
+        if not isinstance(overrides, dict):
+            raise ValueError(f"{options.config}: expected a mapping of preset overrides, e.g. {{train: {{lr: 1.0e-4}}}}")
+    preset = load_preset(options.preset, overrides)
+    if options.steps is not None:
+        preset = replace(preset, train=replace(preset.train, max_steps=options.steps))
+    return preset
+
+
+def _model_and_optimizer(options: TrainOptions, preset: Preset, context: DistributedContext):
+    """A fresh model, or the one of the run's latest checkpoint with its optimiser, step and
+    RNG states when resuming. A run folder is never silently overwritten."""
+    latest = latest_checkpoint(options.out)
+    if latest is not None and not options.resume:
+        raise FileExistsError(f"{options.out} already holds checkpoints (latest {latest.name}); pass --resume to continue it or choose another --out")
+    if options.resume and latest is None:
+        raise FileNotFoundError(f"--resume: no checkpoint in {options.out / 'checkpoints'}")
+    torch.manual_seed(preset.train.seed)
+    if latest is None:
+        model, state = SlotLifter(preset.model), None
+    else:
+        model, _, state = ckpt.load_checkpoint(latest, map_location="cpu", expected=preset)
+    model.to(context.device).train()
+    optimizer = build_optimizer(model.parameters(), preset.train.lr, preset.train.weight_decay)
+    if state is not None:
+        optimizer.load_state_dict(state.optimizer)
+        ckpt.restore_rng_state(state.rng)
+    if context.is_main:
+        options.out.mkdir(parents=True, exist_ok=True)
+        (options.out / "config.yaml").write_text(yaml.safe_dump(preset_to_dict(preset), sort_keys=False))
+    return model, optimizer, 0 if state is None else state.step
+
+
+def _dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
+    single_view = preset.model.lifting.view_aggregation == "single"
+    return SceneRayDataset(
+        open_scenes(data_dir, split, num_source_views=preset.data.num_source_views),
+        preset.data,
+        ray_batch=preset.train.ray_batch,
+        target_roles=RAY_ROLES[preset.train.ray_views],
+        max_source_views=1 if single_view else None,
+        seed=preset.train.seed,
+    )
+
+
+def _train_loader(data_dir: Path, preset: Preset, context: DistributedContext, start_step: int, workers: int):
+    train_cfg = preset.train
+    dataset = _dataset(data_dir, "train", preset)
+    if train_cfg.scene_batch % context.world_size:
+        raise ValueError(f"train.scene_batch {train_cfg.scene_batch} is not divisible by the {context.world_size} processes")
+    sampler = StepBatchSampler(
+        len(dataset),
+        train_cfg.scene_batch // context.world_size,
+        rank=context.rank,
+        world_size=context.world_size,
+        seed=train_cfg.seed,
+        start_step=start_step,
+        max_steps=train_cfg.max_steps,
+    )
+    return torch.utils.data.DataLoader(
+        dataset,
+        batch_sampler=sampler,
+        collate_fn=make_collate(preset.data.near, preset.data.far),
+        num_workers=workers,
+        pin_memory=context.device.type == "cuda",
+        persistent_workers=workers > 0,
+        # its own generator: the DataLoader draws a worker base seed from the global torch RNG
+        # when iterated, which would shift the model's random numbers on every resume
+        generator=torch.Generator().manual_seed(train_cfg.seed),
+    )
+
+
+def _wrap(model: SlotLifter, context: DistributedContext, compile_model: bool) -> nn.Module:
+    step_module: nn.Module = _RenderStep(model)
+    if context.is_distributed:
+        step_module = DistributedDataParallel(step_module, device_ids=[context.device.index] if context.device.type == "cuda" else None)
+    return torch.compile(step_module) if compile_model else step_module
+
+
+def _monitor(options: TrainOptions, preset: Preset, context: DistributedContext, step: int) -> RunMonitor | None:
+    if not context.is_main:
+        return None
+    try:
+        val_data = _dataset(options.data, "val", preset)
+    except ValueError as error:  # a data set without a val split trains without validation
+        print(f"no validation: {error}")
+        val_data = None
+    return RunMonitor(options.out, step, preset.train.max_steps, val_data, preset.train.val_scenes, preset.train.log_every)
+
+
+# ---------------------------------------------------------------- checkpoints and signals
+
+_STEP_FILE = re.compile(r"step_(\d+)\.pt$")
+
+
+def checkpoint_dir(run_dir: Path) -> Path:
+    return Path(run_dir) / "checkpoints"
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """The run's step checkpoint with the highest step, None if it has none."""
+    found = [(int(m.group(1)), p) for p in checkpoint_dir(run_dir).glob("step_*.pt") if (m := _STEP_FILE.search(p.name))]
+    return max(found)[1] if found else None
+
+
+def _save_step_checkpoint(run_dir: Path, model, preset: Preset, step: int, optimizer, keep: int) -> None:
+    directory = checkpoint_dir(run_dir)
+    ckpt.save_checkpoint(directory / f"step_{step:07d}.pt", model, preset, step=step, optimizer=optimizer, rng=ckpt.capture_rng_state())
+    steps = sorted((int(m.group(1)), p) for p in directory.glob("step_*.pt") if (m := _STEP_FILE.search(p.name)))
+    for _, old in steps[:-keep]:
+        old.unlink()
+
+
+def _keep_best(summary, run_dir: Path, model, preset: Preset, step: int) -> None:
+    """Model selection on the val split: keep the checkpoint with the best val FG-ARI."""
+    if summary is None or summary.fg_ari is None:
+        return
+    best_path = checkpoint_dir(run_dir) / "best.pt"
+    record = checkpoint_dir(run_dir) / "best.yaml"
+    previous = yaml.safe_load(record.read_text())["fg_ari"] if record.is_file() else -1.0
+    if summary.fg_ari > previous:
+        ckpt.save_checkpoint(best_path, model, preset, step=step)
+        record.write_text(yaml.safe_dump({"step": step, "fg_ari": float(summary.fg_ari)}))
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM ask the loop to checkpoint and stop after the current step; a second
+    SIGINT interrupts at once."""
+
+    def __enter__(self) -> "_StopRequest":
+        self.requested = False
+        self.previous = {signum: signal.signal(signum, self._handle) for signum in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.requested = True
+        print(f"\n{signal.Signals(signum).name}: saving a checkpoint after this step, then stopping")

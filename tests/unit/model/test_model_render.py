@@ -1,0 +1,83 @@
+"""Sampling and volume rendering: sample placement, weights, analytic constant-density case."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from slotlifter_node.model.render import composite, compositing_weights
+from slotlifter_node.model.sampling import importance_samples, segment_lengths, stratified_samples
+
+
+def test_stratified_samples_one_per_bin_sorted():
+    near, far = torch.full((2, 5), 1.0), torch.full((2, 5), 3.0)
+    t = stratified_samples(near, far, 8, jitter=True, generator=torch.Generator().manual_seed(0))
+    bins = ((t - 1.0) / 0.25).floor()
+    assert torch.equal(bins, torch.arange(8.0).expand(2, 5, 8))
+    centres = stratified_samples(near, far, 8, jitter=False)
+    torch.testing.assert_close(centres[0, 0], 1.0 + 0.25 * (torch.arange(8.0) + 0.5))
+
+
+def test_segment_lengths_tile_near_to_far():
+    near, far = torch.full((1, 3), 0.5), torch.full((1, 3), 2.5)
+    t = stratified_samples(near, far, 10, jitter=True, generator=torch.Generator().manual_seed(1))
+    deltas = segment_lengths(t, near, far)
+    assert (deltas > 0).all()
+    torch.testing.assert_close(deltas.sum(dim=-1), far - near)
+
+
+def test_importance_samples_concentrate_where_the_weight_is():
+    near, far = torch.full((1, 1), 0.0), torch.full((1, 1), 4.0)
+    t = stratified_samples(near, far, 16, jitter=False)
+    weights = torch.zeros(1, 1, 16)
+    weights[..., 10] = 1.0  # the segment around t = 2.625
+    both = importance_samples(t, weights, near, far, 32, jitter=False)
+    assert both.shape == (1, 1, 48)
+    assert (both[..., 1:] >= both[..., :-1]).all()
+    fine = both[~torch.isin(both, t)]
+    inside = (fine >= 2.5) & (fine <= 2.75)
+    assert inside.float().mean() > 0.9
+
+
+def test_weights_sum_to_at_most_one():
+    generator = torch.Generator().manual_seed(2)
+    density = torch.rand(3, 50, 20, generator=generator) * torch.logspace(-3, 2, 20)
+    near, far = torch.full((3, 50), 1.0), torch.full((3, 50), 5.0)
+    t = stratified_samples(near, far, 20, jitter=True, generator=generator)
+    weights = compositing_weights(density, t, near, far, spacing_scale=25.0)
+    assert (weights >= 0).all()
+    assert (weights.sum(dim=-1) <= 1.0 + 1e-6).all()
+    assert weights.sum(dim=-1).max() > 0.99  # dense rays do saturate
+
+
+def test_constant_density_gives_analytic_weights_and_depth():
+    sigma, scale, near, far, points = 0.02, 25.0, 1.0, 3.0, 64
+    near_t, far_t = torch.full((1, 1), near, dtype=torch.float64), torch.full((1, 1), far, dtype=torch.float64)
+    t = stratified_samples(near_t, far_t, points, jitter=False)
+    density = torch.full_like(t, sigma)
+    weights = compositing_weights(density, t, near_t, far_t, scale)
+    delta = (far - near) / points
+    k = sigma * scale  # extinction per unit length
+    index = torch.arange(points, dtype=torch.float64)
+    expected = (1 - math.exp(-k * delta)) * torch.exp(-k * delta * index)
+    torch.testing.assert_close(weights[0, 0], expected)
+    # depth of a homogeneous medium: sum_i w_i t_i + T_far * far, in closed form over the bins
+    out = composite(weights, torch.rand(1, 1, points, 3, dtype=torch.float64), torch.full((1, 1, points, 3), 1 / 3, dtype=torch.float64), t, far_t)
+    transmitted = math.exp(-k * (far - near))
+    expected_depth = float((expected * t[0, 0]).sum()) + transmitted * far
+    assert abs(float(out.opacity) - (1 - transmitted)) < 1e-12
+    assert abs(float(out.depth) - expected_depth) < 1e-12
+    # and it approaches the continuous integral of k e^{-ks} (near + s) ds over [0, L], plus T far
+    length = far - near
+    continuous = near * (1 - transmitted) + (1 - transmitted * (1 + k * length)) / k + transmitted * far
+    assert abs(float(out.depth) - continuous) < 1e-3
+
+
+def test_instance_map_is_weighted_slot_mixture_renormalised():
+    weights = torch.tensor([[[0.5, 0.25, 0.0]]])
+    slot_weights = torch.tensor([[[[0.5, 0.5, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]]])  # [B, R, P, K+1=3]
+    out = composite(weights, torch.zeros(1, 1, 3, 3), slot_weights, torch.tensor([[[1.0, 2.0, 3.0]]]), torch.tensor([[4.0]]))
+    # slot 1 gets 0.5 * 0.5 = 0.25, slot 2 gets 0.25 * 1 = 0.25 -> renormalised 0.5 / 0.5
+    torch.testing.assert_close(out.slot_probs, torch.tensor([[[0.5, 0.5]]]))
+    torch.testing.assert_close(out.depth, torch.tensor([[0.5 * 1 + 0.25 * 2 + 0.25 * 4]]))

@@ -1,0 +1,160 @@
+"""SlotLifter end to end on a tiny configuration: shapes, invariances, gradients, constraints."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+from lion_pytorch import Lion
+from model_fixtures import random_source, rays_of_view, tiny_config
+
+from slotlifter_node.model.encoder import ResUNetEncoder, encoder_input
+from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.types import Rays, SceneEncoding, SourceViews
+
+
+def _model(seed: int = 0, **config) -> SlotLifter:
+    torch.manual_seed(seed)
+    return SlotLifter(tiny_config(**config)).eval()
+
+
+def test_shapes_of_every_stage():
+    model = _model()
+    source = random_source(batch=2, views=3, height=32, width=24)
+    pixels = encoder_input(source.images, source.intrinsics, source.cam_to_world)
+    assert pixels.shape == (2, 3, 9, 32, 24)
+    torch.testing.assert_close(pixels[:, :, 3:6].norm(dim=2), torch.ones(2, 3, 32, 24))  # unit directions
+    torch.testing.assert_close(pixels[0, 1, 6:, 5, 7], source.cam_to_world[0, 1, :3, 3])  # camera centre
+    assert ResUNetEncoder(model.config.encoder)(pixels[0]).shape == (3, 16, 8, 6)  # 1/4 resolution
+
+    encoding = model.encode_scene(source)
+    assert encoding.features.shape == (2, 3, 16, 8, 6)
+    assert encoding.slots.shape == (2, 5, 32)  # K=4 + empty
+    assert encoding.attention.shape == (2, 4, 3, 8, 6)
+    torch.testing.assert_close(encoding.attention.sum(dim=1), torch.ones(2, 3, 8, 6))  # softmax over slots
+
+    rays = rays_of_view(source, view=0).slice(0, 50)
+    out = model.render_rays(encoding, rays)
+    assert out.rgb.shape == (2, 50, 3) and out.depth.shape == (2, 50) and out.opacity.shape == (2, 50)
+    assert out.slot_probs.shape == (2, 50, 4) and out.coarse is None
+    torch.testing.assert_close(out.slot_probs.sum(dim=-1), torch.ones(2, 50))
+    assert ((out.rgb >= 0) & (out.rgb <= 1)).all() and ((out.opacity >= 0) & (out.opacity <= 1 + 1e-6)).all()
+
+
+def test_coarse_to_fine_returns_both_passes_and_chunks_agree():
+    model = _model(num_fine_points=6)
+    source = random_source(batch=1, views=2)
+    encoding = model.encode_scene(source)
+    rays = rays_of_view(source, view=1).slice(0, 40)
+    whole = model.render_rays(encoding, rays)
+    chunked = model.render_rays(encoding, rays, chunk_size=16)
+    assert whole.coarse is not None and whole.coarse.rgb.shape == (1, 40, 3)
+    for name in ("rgb", "depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(chunked, name), getattr(whole, name))
+        torch.testing.assert_close(getattr(chunked.coarse, name), getattr(whole.coarse, name))
+
+
+def test_permuting_slots_permutes_instance_maps_only():
+    model = _model()
+    source = random_source(batch=1, views=2)
+    encoding = model.encode_scene(source)
+    rays = rays_of_view(source, view=0).slice(100, 160)
+    order = torch.tensor([3, 1, 0, 2])  # of the K object/background slots
+    permuted_slots = torch.cat([encoding.slots[:, :1], encoding.slots[:, 1:][:, order]], dim=1)
+    permuted = dataclasses.replace(encoding, slots=permuted_slots)
+    out, out_permuted = model.render_rays(encoding, rays), model.render_rays(permuted, rays)
+    torch.testing.assert_close(out_permuted.slot_probs, out.slot_probs[..., order])
+    for name in ("rgb", "depth", "opacity"):
+        torch.testing.assert_close(getattr(out_permuted, name), getattr(out, name))
+
+
+def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step():
+    # slot drop-path off: with 2 scenes it would drop the slot MLP of both 4 % of the time
+    model = _model(num_fine_points=4, slot_drop_path=0.0).train()
+    source = random_source(batch=2, views=2)
+    rays = rays_of_view(source, view=0, near=0.5, far=4.5).slice(300, 500)
+    optimiser = Lion(model.parameters(), lr=1e-4)
+    generator = torch.Generator().manual_seed(0)
+    for _ in range(2):  # the second backward is the one checked: after one optimiser step
+        optimiser.zero_grad()
+        encoding = model.encode_scene(source, slot_noise=0.5)
+        out = model.render_rays(encoding, rays, lift_keep_ratio=0.5, background_box=0.5, generator=generator)
+        loss = (out.rgb - 0.3).pow(2).mean() + (out.coarse.rgb - 0.3).pow(2).mean()
+        loss.backward()
+        optimiser.step()
+    for name, parameter in model.named_parameters():
+        assert parameter.grad is not None, f"{name}: no gradient"
+        assert torch.isfinite(parameter.grad).all(), f"{name}: non-finite gradient"
+        assert parameter.grad.abs().sum() > 0, f"{name}: zero gradient"
+
+
+def test_locality_sends_outside_points_to_empty_or_background_slot():
+    model = _model()
+    source = random_source(batch=1, views=2)
+    encoding = model.encode_scene(source)
+    points = torch.cat([torch.rand(1, 64, 3) * 1.8 - 0.9, torch.rand(1, 64, 3) + 1.01], dim=1)  # inside, then outside box 1
+    directions = torch.nn.functional.normalize(torch.randn(1, 128, 3), dim=-1)
+    embedding = model.embedding(points, directions)
+    x = model.lifting(points, encoding.source, encoding.features) + embedding
+    outside = (points.abs() > 1.0).any(dim=-1)
+    # points_per_ray 1: each point its own ray, so the along-ray layers see no mixing
+    decoded = model.decoder(x, embedding, encoding.slots, 1, outside)
+    assert torch.equal(decoded.slot_weights[0, 64:, 2:], torch.zeros(64, 3))
+    assert (decoded.slot_weights[0, :64, 2:].sum(dim=-1) > 0).all()
+    # rendered: rays that stay outside the box have only the background among the K slots
+    far_away = Rays(torch.tensor([[[3.0, 3.0, 3.0]]]), torch.tensor([[[0.0, 0.0, 1.0]]]), torch.tensor([[0.1]]), torch.tensor([[2.0]]))
+    out = model.render_rays(encoding, far_away, background_box=1.0)
+    assert out.slot_probs[0, 0, 0] > 0.999
+
+
+def test_padded_views_are_ignored():
+    model = _model()
+    source = random_source(batch=1, views=2, seed=3)
+    garbage = random_source(batch=1, views=1, seed=4)
+    padded = SourceViews(
+        images=torch.cat([source.images, garbage.images * float("nan")], dim=1),
+        intrinsics=torch.cat([source.intrinsics, torch.zeros_like(garbage.intrinsics)], dim=1),
+        cam_to_world=torch.cat([source.cam_to_world, garbage.cam_to_world], dim=1),
+        view_mask=torch.tensor([[True, True, False]]),
+    )
+    rays = rays_of_view(source, view=0).slice(200, 260)
+    plain_encoding, padded_encoding = model.encode_scene(source), model.encode_scene(padded)
+    torch.testing.assert_close(padded_encoding.slots, plain_encoding.slots)
+    plain, with_padding = model.render_rays(plain_encoding, rays), model.render_rays(padded_encoding, rays)
+    for name in ("rgb", "depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(with_padding, name), getattr(plain, name))
+
+
+def test_random_projection_masking_and_warm_start():
+    model = _model()
+    source = random_source(batch=1, views=2)
+    encoding = model.encode_scene(source)
+    rays = rays_of_view(source, view=0).slice(0, 30)
+    none_kept = model.render_rays(encoding, rays, lift_keep_ratio=0.0)
+    # without lifted features the rays see only slots and position: blank images give the same result
+    blank = SceneEncoding(encoding.slots, torch.zeros_like(encoding.features), encoding.attention,
+                          dataclasses.replace(source, images=torch.zeros_like(source.images)))
+    torch.testing.assert_close(model.render_rays(blank, rays, lift_keep_ratio=0.0).rgb, none_kept.rgb)
+    assert not torch.allclose(model.render_rays(encoding, rays).rgb, none_kept.rgb)
+    warm = model.encode_scene(source, init_slots=encoding.slots[:, 1:])
+    assert not torch.allclose(warm.slots, encoding.slots)
+    assert torch.equal(warm.slots[:, 0], encoding.slots[:, 0])  # the empty slot is a parameter
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda s: dataclasses.replace(s, images=s.images[:, :, :2]), "SourceViews.images"),
+        (lambda s: dataclasses.replace(s, view_mask=s.view_mask.float()), "view_mask must be bool"),
+        (lambda s: dataclasses.replace(s, view_mask=torch.zeros_like(s.view_mask)), "at least one real view"),
+    ],
+)
+def test_bad_source_views_fail_naming_the_field(change, message):
+    with pytest.raises(ValueError, match=message):
+        _model().encode_scene(change(random_source(batch=1, views=2)))
+
+
+def test_single_view_lifting_rejects_several_views():
+    with pytest.raises(ValueError, match="single"):
+        _model(view_aggregation="single").encode_scene(random_source(batch=1, views=2))

@@ -1,0 +1,109 @@
+"""Checkpoint round trip, the fp16 export and the clear errors."""
+
+import dataclasses
+
+import pytest
+import torch
+
+from slotlifter_node.model.presets import load_preset
+from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.training.checkpoint import (
+    CheckpointError,
+    capture_rng_state,
+    export_half,
+    load_checkpoint,
+    restore_rng_state,
+    save_checkpoint,
+)
+from slotlifter_node.training.optim import build_optimizer
+
+TINY = {
+    "model": {
+        "encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
+        "slot_attention": {"num_slots": 4, "slot_dim": 16},
+        "lifting": {"point_dim": 16},
+        "decoder": {"num_blocks": 1, "colour_hidden": 8, "colour_layers": 1},
+        "sampling": {"num_points": 8},
+    },
+}
+
+
+@pytest.fixture
+def preset():
+    return load_preset("tabletop-small", TINY)
+
+
+def test_round_trip_keeps_weights_config_optimiser_and_step(tmp_path, preset):
+    torch.manual_seed(0)
+    model = SlotLifter(preset.model)
+    optimizer = build_optimizer(model.parameters(), 1e-3, 0.0)
+    sum(p.sum() for p in model.parameters()).backward()
+    optimizer.step()
+    path = save_checkpoint(tmp_path / "c.pt", model, preset, step=17, optimizer=optimizer, rng=capture_rng_state())
+    loaded, loaded_preset, state = load_checkpoint(path, expected=preset)
+    assert loaded_preset == preset and state.step == 17
+    for name, tensor in model.state_dict().items():
+        assert torch.equal(tensor, loaded.state_dict()[name]), name
+    fresh = build_optimizer(loaded.parameters(), 1e-3, 0.0)
+    fresh.load_state_dict(state.optimizer)
+    assert torch.equal(fresh.state_dict()["state"][0]["exp_avg"], optimizer.state_dict()["state"][0]["exp_avg"])
+
+
+def test_rng_states_round_trip():
+    import random
+
+    import numpy as np
+
+    state = capture_rng_state()
+    first = (random.random(), np.random.rand(), torch.rand(1).item())
+    restore_rng_state(state)
+    assert (random.random(), np.random.rand(), torch.rand(1).item()) == first
+
+
+def test_half_export_is_smaller_and_loads_as_float32(tmp_path, preset):
+    model = SlotLifter(preset.model)
+    full = save_checkpoint(tmp_path / "full.pt", model, preset, step=3, optimizer=build_optimizer(model.parameters(), 1e-3, 0.0))
+    half = export_half(full, tmp_path / "half.pt")
+    stored = torch.load(half, weights_only=True)["model"]
+    assert all(t.dtype == torch.float16 for t in stored.values() if t.is_floating_point())
+    assert half.stat().st_size < full.stat().st_size
+    loaded, _, state = load_checkpoint(half)
+    assert state.step == 3 and state.optimizer is None
+    assert all(p.dtype == torch.float32 for p in loaded.parameters())
+    for name, tensor in model.state_dict().items():
+        if tensor.is_floating_point():
+            assert torch.allclose(loaded.state_dict()[name], tensor, rtol=1e-3, atol=1e-4), name
+
+
+def test_corrupt_or_truncated_file_fails_clearly(tmp_path, preset):
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(CheckpointError, match="garbage.pt: not a readable checkpoint"):
+        load_checkpoint(garbage)
+    good = save_checkpoint(tmp_path / "good.pt", SlotLifter(preset.model), preset, step=0)
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(CheckpointError, match="truncated.pt: not a readable checkpoint"):
+        load_checkpoint(truncated)
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        load_checkpoint(tmp_path / "absent.pt")
+
+
+def test_other_version_or_foreign_file_fails_clearly(tmp_path, preset):
+    path = save_checkpoint(tmp_path / "c.pt", SlotLifter(preset.model), preset, step=0)
+    content = torch.load(path, weights_only=True)
+    torch.save({**content, "version": 99}, tmp_path / "v99.pt")
+    with pytest.raises(CheckpointError, match="format version 99, this code reads version 1"):
+        load_checkpoint(tmp_path / "v99.pt")
+    torch.save({"weights": torch.zeros(1)}, tmp_path / "foreign.pt")
+    with pytest.raises(CheckpointError, match="not a SlotLifter checkpoint"):
+        load_checkpoint(tmp_path / "foreign.pt")
+
+
+def test_config_not_matching_the_requested_preset_fails_naming_the_field(tmp_path, preset):
+    path = save_checkpoint(tmp_path / "c.pt", SlotLifter(preset.model), preset, step=0)
+    other = load_preset("tabletop-small", {**TINY, "model": {**TINY["model"], "slot_attention": {"num_slots": 6, "slot_dim": 16}}})
+    with pytest.raises(CheckpointError, match=r"model\.slot_attention\.num_slots: checkpoint 4, requested 6"):
+        load_checkpoint(path, expected=other)
+    # schedule differences are not a model mismatch
+    load_checkpoint(path, expected=dataclasses.replace(preset, train=dataclasses.replace(preset.train, lr=1.0)))

@@ -1,0 +1,148 @@
+"""`slotlifter train` end to end on a tiny generated data set: a 20-step run, exact resume,
+SIGINT checkpointing, then `slotlifter eval` (and through another rig)."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from functools import partial
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from slotlifter_node.training.evaluate import EvalOptions, evaluate
+from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
+from slotlifter_node.types import RenderOutput
+from slotlifter_sim.config import GenerateConfig
+from slotlifter_sim.generate import generate_dataset, rerender
+
+RIG = "calibration/rigs/sim-tabletop-4cam.yaml"
+# tabletop-small with narrow widths and few rays, so 20 steps take seconds on a loaded CPU
+TINY = {
+    "model": {
+        "encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
+        "slot_attention": {"num_slots": 4, "slot_dim": 16},
+        "lifting": {"point_dim": 16},
+        "decoder": {"num_blocks": 1, "colour_hidden": 8, "colour_layers": 1},
+        "sampling": {"num_points": 8},
+    },
+    "data": {"image_size": [32, 32]},
+    "train": {"ray_batch": 32, "warmup_steps": 5, "val_every": 10, "checkpoint_every": 10, "log_every": 5, "val_scenes": 1, "depth_loss_weight": 0.1},
+}
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    generate_dataset(GenerateConfig(rig_path=RIG, scenes=3, size=32, novel_views=2, workers=1, val_scenes=1, test_scenes=1), out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def overrides(tmp_path_factory):
+    path = tmp_path_factory.mktemp("config") / "tiny.yaml"
+    path.write_text(yaml.safe_dump(TINY))
+    return path
+
+
+def _options(data_dir, overrides, out, **kwargs):
+    return TrainOptions(preset="tabletop-small", data=data_dir, out=out, config=overrides, **kwargs)
+
+
+def _weights(path):
+    return torch.load(path, weights_only=True)["model"]
+
+
+@pytest.fixture(scope="module")
+def straight_run(data_dir, overrides, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "straight"
+    assert train(_options(data_dir, overrides, out, steps=20)) == 20
+    return out
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_smoke_run_writes_config_checkpoints_and_val_metrics(straight_run):
+    assert latest_checkpoint(straight_run).name == "step_0000020.pt"
+    assert (straight_run / "checkpoints" / "best.pt").is_file()
+    saved = yaml.safe_load((straight_run / "config.yaml").read_text())
+    assert saved["name"] == "tabletop-small" and saved["train"]["max_steps"] == 20
+    rows = [json.loads(line) for line in (straight_run / "metrics.jsonl").read_text().splitlines()]
+    assert [row["step"] for row in rows] == [10, 20]
+    assert all(-1.0 <= row["fg_ari"] <= 1.0 and row["psnr"] > 0 and row["train_loss"] > 0 for row in rows)
+    assert list((straight_run / "tensorboard").glob("events.out.tfevents.*"))
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_resume_continues_exactly(straight_run, data_dir, overrides, tmp_path):
+    out = tmp_path / "resumed"
+    assert train(_options(data_dir, overrides, out, steps=13)) == 13
+    assert train(_options(data_dir, overrides, out, steps=20, resume=True)) == 20
+    straight, resumed = _weights(straight_run / "checkpoints" / "step_0000020.pt"), _weights(out / "checkpoints" / "step_0000020.pt")
+    assert all(torch.equal(straight[name], resumed[name]) for name in straight)
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_run_folder_is_never_overwritten_and_resume_needs_a_checkpoint(straight_run, data_dir, overrides, tmp_path):
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(_options(data_dir, overrides, straight_run, steps=30))
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        train(_options(data_dir, overrides, tmp_path / "empty", resume=True))
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp_path):
+    options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, split="test", out=tmp_path / "eval")
+    report = evaluate(options)
+    assert report.step == 20 and len(report.scenes) == 1
+    scene = report.scenes[0]
+    assert len(scene.fg_ari) == 4 and len(scene.nv_fg_ari) == 2 and len(scene.psnr) == 2
+    assert all(value is not None for value in vars(report.summary).values())
+    written = json.loads((tmp_path / "eval" / "report.json").read_text())
+    assert written["summary"]["psnr"] == pytest.approx(report.summary.psnr)
+    assert (tmp_path / "eval" / "panels" / f"{scene.scene_id}.png").is_file()
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_eval_through_an_unseen_rig(straight_run, data_dir):
+    options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, rig=Path("calibration/rigs/sim-tabletop-8cam-ring.yaml"))
+    report = evaluate(options, render=partial(rerender, data_dir))
+    assert len(report.scenes[0].fg_ari) == 8  # the ring's cameras are the source views now
+    assert len(report.scenes[0].psnr) == 2
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_sigint_checkpoints_and_stops(data_dir, overrides, tmp_path):
+    out = tmp_path / "interrupted"
+    config = tmp_path / "every_step.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "train": {**TINY["train"], "val_every": 1, "val_scenes": 1}}))
+    command = [sys.executable, "-m", "slotlifter_node.training", "--preset", "tabletop-small", "--data", str(data_dir), "--out", str(out), "--config", str(config), "--steps", "100000"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 120
+    while not (out / "metrics.jsonl").is_file() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    output = process.communicate(timeout=120)[0].decode()
+    assert process.returncode == 0, output
+    checkpoint = latest_checkpoint(out)
+    assert checkpoint is not None and 0 < int(checkpoint.stem.split("_")[1]) < 100000
+    assert "SIGINT" in output
+
+
+def test_training_loss_averages_passes_and_masks_missing_depth():
+    rgb = torch.zeros(1, 2, 3)
+    batch_target = torch.tensor([[[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]])
+    depth_target = torch.tensor([[2.0, float("nan")]])
+
+    class FakeBatch:
+        target_rgb, target_depth = batch_target, depth_target
+
+    coarse = RenderOutput(rgb=rgb + 0.5, depth=torch.tensor([[1.0, 9.0]]), opacity=torch.ones(1, 2), slot_probs=torch.ones(1, 2, 1))
+    fine = RenderOutput(rgb=rgb, depth=torch.tensor([[2.5, 9.0]]), opacity=torch.ones(1, 2), slot_probs=torch.ones(1, 2, 1), coarse=coarse)
+    total, colour, depth = training_loss(fine, FakeBatch, depth_weight=0.1)
+    # fine colour MSE 0.5, coarse 0.25; fine depth L1 0.5, coarse 1.0 (the NaN ray is ignored)
+    assert colour.item() == pytest.approx(0.375) and depth.item() == pytest.approx(0.75)
+    assert total.item() == pytest.approx(0.375 + 0.075)
+    assert training_loss(fine, FakeBatch, depth_weight=0.0)[2] is None
