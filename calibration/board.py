@@ -26,8 +26,7 @@ import cv2
 import numpy as np
 import yaml
 
-# OpenCV's integer pixel centres -> this project's +0.5 centres
-OPENCV_TO_PROJECT_PIXELS = 0.5
+from slotlifter_node.geometry.conventions import OPENCV_TO_PROJECT_PIXELS
 
 
 class BoardSpecError(ValueError):

@@ -32,7 +32,8 @@ from scipy.sparse import lil_matrix
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
-from slotlifter_calibration.board import OPENCV_TO_PROJECT_PIXELS, BoardSpec, CornerDetection, CornerDetector, corner_positions, opencv_board
+from slotlifter_node.geometry.conventions import OPENCV_TO_PROJECT_PIXELS
+from slotlifter_calibration.board import BoardSpec, CornerDetection, CornerDetector, corner_positions, opencv_board
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig
 

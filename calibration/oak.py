@@ -25,7 +25,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from slotlifter_calibration.board import OPENCV_TO_PROJECT_PIXELS
+from slotlifter_node.geometry.conventions import OPENCV_TO_PROJECT_PIXELS
 from slotlifter_calibration.trigger import TriggerClock
 from slotlifter_node.frames import CameraFrame, FrameSet
 from slotlifter_node.geometry.camera import Camera

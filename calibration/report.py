@@ -21,7 +21,8 @@ import cv2
 import numpy as np
 import yaml
 
-from slotlifter_calibration.board import OPENCV_TO_PROJECT_PIXELS, BoardSpec, corner_positions
+from slotlifter_node.geometry.conventions import OPENCV_TO_PROJECT_PIXELS
+from slotlifter_calibration.board import BoardSpec, corner_positions
 from slotlifter_calibration.calibrate import CalibrationResult, DetectedViews
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import save_rig

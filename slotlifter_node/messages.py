@@ -28,6 +28,7 @@ from rosbags.typesys.store import Nodetype, Typestore
 
 from slotlifter_node.frames import CameraFrame, ObjectResult, SceneObjects
 from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.geometry.conventions import intrinsics_to_opencv
 
 if TYPE_CHECKING:
     from slotlifter_node.node.core import NodeDiagnostics
@@ -326,11 +327,12 @@ def decode_label_image(message: Any) -> np.ndarray:
 def camera_info(camera: Camera, stamp: int) -> Any:
     """Intrinsics of a rig camera as CameraInfo (plumb_bob for 5 coefficients, rational_polynomial for 8)."""
     model = "rational_polynomial" if camera.dist.size == 8 else "plumb_bob"
+    K = intrinsics_to_opencv(camera.K)  # CameraInfo puts pixel centres at integers
     projection = np.zeros((3, 4))
-    projection[:, :3] = camera.K
+    projection[:, :3] = K
     return new_message(
         CAMERA_INFO, header=header(stamp, camera.name), height=camera.height, width=camera.width,
-        distortion_model=model, d=camera.dist.astype(np.float64), k=camera.K.reshape(-1).astype(np.float64),
+        distortion_model=model, d=camera.dist.astype(np.float64), k=K.reshape(-1),
         r=np.eye(3).reshape(-1), p=projection.reshape(-1),
     )
 

@@ -20,6 +20,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.geometry.conventions import intrinsics_from_opencv
 
 
 class RosDecodeError(ValueError):
@@ -144,7 +145,7 @@ _DISTORTION_MODELS = {"plumb_bob": (4, 5), "rational_polynomial": (8, 12, 14)}
 
 def camera_info_to_camera(msg, name: str, cam_to_world: np.ndarray, where: str) -> Camera:
     """sensor_msgs/CameraInfo + the optical frame's pose (4, 4) -> Camera."""
-    K = np.asarray(_field(msg, "k"), dtype=np.float64).reshape(3, 3)
+    K = intrinsics_from_opencv(np.asarray(_field(msg, "k"), dtype=np.float64).reshape(3, 3))
     dist = np.asarray(_field(msg, "d"), dtype=np.float64).reshape(-1)
     model = str(msg.distortion_model)
     if dist.size and np.any(dist != 0) and dist.size not in _DISTORTION_MODELS.get(model, ()):

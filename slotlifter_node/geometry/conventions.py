@@ -43,3 +43,22 @@ def optical_pose_from_body(body_to_world: np.ndarray) -> np.ndarray:
 def body_pose_from_optical(optical_to_world: np.ndarray) -> np.ndarray:
     """[..., 4, 4] pose of an optical frame -> pose of the matching ROS body frame."""
     return np.asarray(optical_to_world, dtype=np.float64) @ OPTICAL_TO_BODY.T
+
+
+# OpenCV, ROS CameraInfo and depthai put the centre of pixel (0, 0) at (0, 0); this project puts
+# it at (0.5, 0.5), so a pixel covers [u, u + 1). The principal point differs by this offset.
+OPENCV_TO_PROJECT_PIXELS = 0.5
+
+
+def intrinsics_from_opencv(K_opencv: np.ndarray) -> np.ndarray:
+    """(3, 3) K in OpenCV's pixel convention (ROS CameraInfo, cv2.calibrateCamera) -> ours."""
+    K = np.array(K_opencv, dtype=np.float64)
+    K[:2, 2] += OPENCV_TO_PROJECT_PIXELS
+    return K
+
+
+def intrinsics_to_opencv(K_project: np.ndarray) -> np.ndarray:
+    """(3, 3) K in this project's pixel convention -> OpenCV's (for CameraInfo, cv2 calls)."""
+    K = np.array(K_project, dtype=np.float64)
+    K[:2, 2] -= OPENCV_TO_PROJECT_PIXELS
+    return K

@@ -73,7 +73,7 @@ class PointDecoder(nn.Module):
 
     def __init__(self, config: DecoderConfig, point_dim: int, slot_dim: int):
         super().__init__()
-        rates = torch.linspace(0.0, config.drop_path, config.num_blocks).tolist()
+        rates = [config.drop_path * block / max(config.num_blocks - 1, 1) for block in range(config.num_blocks)]
         out_gain = (3 * config.num_blocks) ** -0.5  # keeps the residual stream's scale over the blocks
         self.blocks = nn.ModuleList(AllocationBlock(config, point_dim, slot_dim, rate, out_gain) for rate in rates)
         self.final_norm = nn.LayerNorm(point_dim)

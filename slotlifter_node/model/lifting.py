@@ -49,12 +49,9 @@ class FeatureLifting(nn.Module):
 
     def forward(self, points: Tensor, source: SourceViews, features: Tensor, keep: Tensor | None = None) -> Tensor:
         """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all)."""
-        single = self.config.view_aggregation == "single"
-        if single and source.num_views != 1:
-            raise ValueError(f"FeatureLifting: view_aggregation 'single' takes 1 source view, got {source.num_views}")
         values, visible = sample_views(points, source, features)
         weights = visible.to(values.dtype)[..., None]  # [B, V, N, 1]
-        if single:
+        if self.config.view_aggregation == "single":  # one view: SlotLifter.encode_scene checks it
             lifted = self.linear(values[:, 0]) * weights[:, 0]
         else:
             lifted = self.linear(_visible_mean_and_variance(values, weights))

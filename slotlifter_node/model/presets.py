@@ -55,8 +55,11 @@ def _real_preset(name: str, image_size: tuple[int, int], near: float, far: float
 # Scenes are normalised by the rig's SceneBox (workspace half extent ~0.35 m -> 1 model unit), so
 # cameras 0.5-1.0 m from the table centre sit ~1.4-3 model units away: near 0.5 / far 5.0 cover
 # the whole workspace from every camera. The background box 1.0 is the workspace itself.
-# Widths were chosen by measurement (see TABLETOP_SMALL_MEASUREMENT).
-TABLETOP_SMALL_MEASUREMENT = "see benchmarks/results/bench_model.md"
+# Widths chosen by measurement: at 64x64 the decoder's points (scenes x rays x P) dominate the
+# step, not the encoder. One training step (encode, render, MSE, backward, Lion) of this preset
+# took 0.23 s on the 2 cores when nearly idle (load 1.5); D 64 with 2 x 256 x 48 points took 0.60 s.
+# `python benchmarks/bench_model.py` gave 11.3 s while the nice -5 training run held both cores,
+# so rerun it on a quiet machine; benchmarks/results/bench_model.md has its latest table.
 _TABLETOP_SMALL = Preset(
     "tabletop-small",
     ModelConfig(

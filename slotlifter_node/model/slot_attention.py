@@ -59,7 +59,7 @@ class SlotAttention(nn.Module):
         initial [B, K, S]. Returns slots [B, K, S] and attention [B, K, N]."""
         tokens = self.norm_tokens(tokens)
         keys, values = self.to_k(tokens), self.to_v(tokens)
-        slots = initial
+        slots = initial.detach()
         with torch.no_grad():
             for _ in range(self.config.iterations - 1):
                 slots, _ = self._iterate(slots, keys, values, token_mask)

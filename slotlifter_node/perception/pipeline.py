@@ -58,9 +58,13 @@ class PerceptionConfig:
     chunk_size: int = 8192
     """Rays per model call while rendering (bounds memory)."""
     surface_sampling: SurfaceSampling | None = None
-    """Render in two passes, few samples near the surfaces found by a coarse pass; None = one pass."""
+    """Render in two passes, few samples near the surfaces found by a coarse pass; None = one pass.
+    Off until its mask quality is measured with a trained checkpoint; it cut the 64x64 render time
+    from 29.8 s to 6.1 s (untrained tabletop-small, benchmarks/results/perception_quality.md)."""
     warm_start: bool = False
-    """Start slot attention from the previous frame set's slots instead of the learned queries."""
+    """Start slot attention from the previous frame set's slots instead of the learned queries.
+    Off: on the live rig (9 frame sets, untrained model) it gave 4 id switches against 0 without;
+    re-measure with the trained checkpoint (benchmarks/perception_quality.py)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
 

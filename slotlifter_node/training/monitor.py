@@ -51,8 +51,10 @@ class RunMonitor:
             for name, value in dataclasses.asdict(losses).items():
                 if value is not None:
                     self.writer.add_scalar(f"train/{name}", value, step)
-            for name, value in dataclasses.asdict(schedule).items():
-                self.writer.add_scalar(f"schedule/{name}", 0.0 if value is None else value, step)
+            self.writer.add_scalar("schedule/lr", schedule.lr, step)
+            self.writer.add_scalar("schedule/slot_noise", schedule.slot_noise, step)
+            self.writer.add_scalar("schedule/lift_keep_ratio", schedule.lift_keep_ratio, step)
+            self.writer.add_scalar("schedule/locality_on", float(schedule.background_box is not None), step)
 
     @torch.no_grad()
     def validate(self, model: torch.nn.Module, step: int) -> MetricSummary | None:
