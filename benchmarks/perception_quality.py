@@ -1,6 +1,6 @@
 """Perception quality and latency against simulator ground truth: SlotLifter vs RANSAC + DBSCAN.
 
-    python benchmarks/perception_quality.py [--checkpoint models/tabletop-small.pt] [--scenes 12]
+    python benchmarks/perception_quality.py [--checkpoint models/slotlifter-tabletop.pt] [--scenes 12]
 
 On held-out simulated scenes (seeds no training set uses) it scores both methods per object:
 3D F-score at 1 and 2 cm and Chamfer distance against the visible ground-truth surface, mask IoU

@@ -52,9 +52,15 @@ def tabletop_8cam_ring() -> Rig:
     return orbit_rig("sim-tabletop-8cam-ring", [(22.5 + 45.0 * i, 35.0 if i % 2 == 0 else 50.0, 0.75) for i in range(8)])
 
 
+def tabletop_3cam() -> Rig:
+    """The training rig less its last camera: an unseen rig for `slotlifter eval --rig` (issue 9)."""
+    rig = tabletop_4cam().subset(["cam0", "cam1", "cam2"])
+    return Rig("sim-tabletop-3cam", rig.frame_id, rig.cameras, rig.rig_to_world, rig.workspace_min, rig.workspace_max)
+
+
 def write_rig_files(directory: Path = RIG_DIR) -> list[Path]:
     paths = []
-    for rig in (tabletop_4cam(), tabletop_8cam_ring()):
+    for rig in (tabletop_4cam(), tabletop_8cam_ring(), tabletop_3cam()):
         path = directory / f"{rig.name}.yaml"
         save_rig(rig, path, header=f"{rig.name}: simulated rig, written by `python -m slotlifter_sim.rigs`.\nFormat: see slotlifter_node/geometry/rig.py.")
         paths.append(path)

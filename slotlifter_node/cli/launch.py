@@ -1,4 +1,4 @@
-"""`slotlifter launch FILE.yaml`: the ROS-free launcher (live simulated rig, node, grasp client).
+"""`slotlifter launch FILE.yaml`: the ROS-free launcher (a simulated or OAK rig, node, grasp client).
 
 The launch file (see launch/sim_rig.yaml) names the transport, the node's params file plus
 overrides, the simulated rig's settings and which processes to start. With `inprocess` they
@@ -19,7 +19,8 @@ from pathlib import Path
 
 import yaml
 
-ROLES = ("sim_rig", "node", "grasp_client")
+ROLES = ("sim_rig", "oak_rig", "node", "grasp_client")
+DEFAULT_PROCESSES = ("sim_rig", "node", "grasp_client")
 TRANSPORTS = ("inprocess", "zenoh")
 
 
@@ -45,6 +46,8 @@ class LaunchConfig:
     rig: RigSettings
     zenoh_endpoint: str
     processes: tuple[str, ...]
+    oak: dict | None = None
+    """The `oak:` section (cameras, trigger) for the `oak_rig` role; see launch/robot_oak.yaml."""
 
     @classmethod
     def load(cls, path: str | Path) -> "LaunchConfig":
@@ -53,14 +56,14 @@ class LaunchConfig:
             content = yaml.safe_load(path.read_text()) or {}
         except (OSError, yaml.YAMLError) as error:
             raise LaunchFileError(f"{path}: cannot read launch file: {error}") from None
-        known = {"transport", "params_file", "parameters", "rig", "zenoh_endpoint", "processes"}
+        known = {"transport", "params_file", "parameters", "rig", "zenoh_endpoint", "processes", "oak"}
         unknown = sorted(set(content) - known)
         if unknown:
             raise LaunchFileError(f"{path}: unknown field(s) {unknown}; known: {sorted(known)}")
         transport = content.get("transport", "inprocess")
         if transport not in TRANSPORTS:
             raise LaunchFileError(f"{path}: field 'transport': {transport!r} is not one of {list(TRANSPORTS)}")
-        processes = tuple(content.get("processes", ROLES))
+        processes = tuple(content.get("processes", DEFAULT_PROCESSES))
         bad = [p for p in processes if p not in ROLES]
         if bad:
             raise LaunchFileError(f"{path}: field 'processes': unknown {bad}; known: {list(ROLES)}")
@@ -68,9 +71,12 @@ class LaunchConfig:
         rig_fields = {spec.name for spec in dataclasses.fields(RigSettings)}
         if set(rig_values) - rig_fields:
             raise LaunchFileError(f"{path}: field 'rig': unknown {sorted(set(rig_values) - rig_fields)}; known: {sorted(rig_fields)}")
+        if "oak_rig" in processes and not content.get("oak"):
+            raise LaunchFileError(f"{path}: process 'oak_rig' needs an 'oak' section (cameras and device ids)")
         params_file = content.get("params_file")
         return cls(transport, path.parent / params_file if params_file else None, dict(content.get("parameters", {}) or {}),
-                   RigSettings(**rig_values), str(content.get("zenoh_endpoint", "tcp/127.0.0.1:7447")), processes)
+                   RigSettings(**rig_values), str(content.get("zenoh_endpoint", "tcp/127.0.0.1:7447")), processes,
+                   content.get("oak"))
 
     def node_params(self, checkpoint: str | None):
         from slotlifter_node.node.params import NodeParams
@@ -123,6 +129,8 @@ def run_in_process(config: LaunchConfig, params) -> int:
     try:
         if "sim_rig" in config.processes:
             publish_sim_rig(config.rig, params, bus)
+        if "oak_rig" in config.processes:
+            publish_oak_rig(config.oak, params, bus)
         if node is not None:
             node.core.wait_idle(timeout_s=60.0)
     except KeyboardInterrupt:
@@ -142,7 +150,7 @@ def run_processes(args, config: LaunchConfig) -> int:
         base += ["--checkpoint", args.checkpoint]
     if args.frame_sets is not None:
         base += ["--frame-sets", str(args.frame_sets)]
-    ordered = [role for role in ("node", "grasp_client", "sim_rig") if role in config.processes]
+    ordered = [role for role in ("node", "grasp_client", "sim_rig", "oak_rig") if role in config.processes]
     children = {role: subprocess.Popen([*base, "--role", role]) for role in ordered}
     try:
         if "sim_rig" in children:
@@ -194,7 +202,10 @@ def run_role(role: str, config: LaunchConfig, params) -> int:
             if not transport.wait_for_subscriber(topic, messages.IMAGE, timeout_s=120.0):
                 print(f"[sim_rig] nobody subscribed to {topic} within 120 s", file=sys.stderr)
                 return 1
-            publish_sim_rig(config.rig, params, transport)
+            if role == "oak_rig":
+                publish_oak_rig(config.oak, params, transport)
+            else:
+                publish_sim_rig(config.rig, params, transport)
     finally:
         transport.close()
     return 0
@@ -232,6 +243,26 @@ def publish_sim_rig(settings: RigSettings, params, transport) -> None:
     frame_sets = itertools.islice(live, settings.frame_sets) if settings.frame_sets else iter(live)
     for frame_set in tqdm(frame_sets, total=settings.frame_sets or None, desc="sim rig", unit="frame set"):
         publisher.publish(frame_set)
+
+
+def publish_oak_rig(oak_section: dict, params, transport) -> None:
+    """Serve the real OAK cameras (and trigger board) until Ctrl-C, publishing as camera drivers would."""
+    from slotlifter_calibration.oak import serve_oak_rig, source_config_from_mapping
+
+    from slotlifter_node.node.build import load_node_rig
+    from slotlifter_node.node.runner import FrameSetPublisher
+
+    try:
+        source, trigger = source_config_from_mapping(oak_section, "launch file: oak")
+    except ValueError as error:
+        raise LaunchFileError(str(error)) from None
+    rig = load_node_rig(params)
+    publisher = FrameSetPublisher(transport, params, rig.cameras)
+    stop = threading.Event()
+    try:
+        serve_oak_rig(rig, source, trigger, publisher.publish, lambda status: print(f"[oak] {status}"), stop)
+    except KeyboardInterrupt:
+        stop.set()
 
 
 def main(argv: list[str] | None = None) -> int:
