@@ -16,16 +16,9 @@ from slotlifter_node.training.checkpoint import (
     save_checkpoint,
 )
 from slotlifter_node.training.optim import build_optimizer
+from tiny_model import TINY_MODEL
 
-TINY = {
-    "model": {
-        "encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
-        "slot_attention": {"num_slots": 4, "slot_dim": 16},
-        "lifting": {"point_dim": 16},
-        "decoder": {"num_blocks": 1, "colour_hidden": 8, "colour_layers": 1},
-        "sampling": {"num_points": 8},
-    },
-}
+TINY = {"model": TINY_MODEL}
 
 
 @pytest.fixture

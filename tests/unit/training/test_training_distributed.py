@@ -17,16 +17,9 @@ from slotlifter_node.training.schedules import StepSchedule
 from slotlifter_node.training.trainer import _RenderStep, training_loss
 from slotlifter_sim.config import GenerateConfig
 from slotlifter_sim.generate import generate_dataset
+from tiny_model import TINY_MODEL
 
-TINY = {
-    "model": {
-        "encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
-        "slot_attention": {"num_slots": 4, "slot_dim": 16},
-        "lifting": {"point_dim": 16},
-        "decoder": {"num_blocks": 1, "colour_hidden": 8, "colour_layers": 1},
-        "sampling": {"num_points": 8},
-    },
-}
+TINY = {"model": TINY_MODEL}
 DATA = DataConfig(image_size=(32, 32), num_source_views=4, near=0.5, far=5.0)
 LR = 1e-3
 # deterministic forward: no slot noise, every ray lifted; eval mode turns off jitter and drop-path

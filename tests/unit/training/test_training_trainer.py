@@ -18,17 +18,12 @@ from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, tr
 from slotlifter_node.types import RenderOutput
 from slotlifter_sim.config import GenerateConfig
 from slotlifter_sim.generate import generate_dataset, rerender
+from tiny_model import TINY_MODEL
 
 RIG = "calibration/rigs/sim-tabletop-4cam.yaml"
 # tabletop-small with narrow widths and few rays, so 20 steps take seconds on a loaded CPU
 TINY = {
-    "model": {
-        "encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
-        "slot_attention": {"num_slots": 4, "slot_dim": 16},
-        "lifting": {"point_dim": 16},
-        "decoder": {"num_blocks": 1, "colour_hidden": 8, "colour_layers": 1},
-        "sampling": {"num_points": 8},
-    },
+    "model": TINY_MODEL,
     "data": {"image_size": [32, 32]},
     "train": {"ray_batch": 32, "warmup_steps": 5, "val_every": 10, "checkpoint_every": 10, "log_every": 5, "val_scenes": 1, "depth_loss_weight": 0.1},
 }
