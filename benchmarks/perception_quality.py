@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoint", type=Path, default=ROOT / "models" / "tabletop-small.pt", help="model to evaluate; absent = untrained (flagged loudly)")
+    parser.add_argument("--checkpoint", type=Path, default=ROOT / "models" / "slotlifter-tabletop.pt", help="model to evaluate; absent = untrained (flagged loudly)")
     parser.add_argument("--rig", type=Path, default=ROOT / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
     parser.add_argument("--scenes", type=int, default=12, help="held-out scenes to score")
     parser.add_argument("--size", type=int, default=128, help="native image size the simulated cameras deliver")

@@ -56,10 +56,11 @@ def _real_preset(name: str, image_size: tuple[int, int], near: float, far: float
 # cameras 0.5-1.0 m from the table centre sit ~1.4-3 model units away: near 0.5 / far 5.0 cover
 # the whole workspace from every camera. The background box 1.0 is the workspace itself.
 # Widths chosen by measurement: at 64x64 the decoder's points (scenes x rays x P) dominate the
-# step, not the encoder. One training step (encode, render, MSE, backward, Lion) of this preset
-# took 0.23 s on the 2 cores when nearly idle (load 1.5); D 64 with 2 x 256 x 48 points took 0.60 s.
-# `python benchmarks/bench_model.py` gave 11.3 s while the nice -5 training run held both cores,
-# so rerun it on a quiet machine; benchmarks/results/bench_model.md has its latest table.
+# step, not the encoder; D 64 with 2 x 256 x 48 points took 0.60 s a step, over the 0.5 s budget.
+# Measured: one training step (encode, render, MSE, backward, Lion) of this preset takes a median
+# 0.316 s on the 2 CPU cores (`python benchmarks/bench_model.py`, load 1.8; table in
+# benchmarks/results/bench_model.md); the real training loop, data loading included, ran at
+# about 3.1 steps/s on the same machine when nothing else ran.
 _TABLETOP_SMALL = Preset(
     "tabletop-small",
     ModelConfig(
