@@ -44,7 +44,10 @@ def run(args) -> int:
     from slotlifter_node.transport.foxglove import FoxgloveSink
     from slotlifter_sim.live import LiveRigConfig, LiveSimRig
 
-    params = NodeParams(checkpoint=str(args.checkpoint))
+    # The sync declares a camera missing once it is camera_timeout_s behind the others by stamps;
+    # at the demo's slow frame rate that must span a few frame periods, or every frame set after
+    # the first would be emitted as soon as its first cameras arrived.
+    params = NodeParams(checkpoint=str(args.checkpoint), camera_timeout_s=3.0 / args.rate)
     try:
         rig, pipeline = load_node(params)
     except NodeSetupError as error:
