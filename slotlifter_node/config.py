@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from slotlifter_node.config_checks import require_positive
 from slotlifter_node.model.config import ModelConfig
 
 
@@ -85,12 +86,10 @@ class TrainConfig:
     """Step checkpoints kept in RUN/checkpoints (older ones are deleted; best.pt is kept apart)."""
 
     def __post_init__(self) -> None:
-        for name in (
-            "scene_batch", "ray_batch", "max_steps", "lr", "lr_half_life", "grad_clip", "background_box",
+        require_positive(
+            self, "scene_batch", "ray_batch", "max_steps", "lr", "lr_half_life", "grad_clip", "background_box",
             "log_every", "val_every", "val_scenes", "checkpoint_every", "keep_checkpoints",
-        ):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"TrainConfig.{name} must be positive, got {getattr(self, name)!r}")
+        )
         for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")

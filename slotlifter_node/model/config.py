@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from slotlifter_node.config_checks import require_positive
+
 
 @dataclass(frozen=True)
 class EncoderConfig:
@@ -26,7 +28,7 @@ class EncoderConfig:
     """Basic blocks per stage (ResNet-34's 3, 4, 6; its fourth stage is dropped)."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "feature_dim", "stem_width")
+        require_positive(self, "feature_dim", "stem_width")
         if len(self.stage_widths) != 3 or len(self.stage_blocks) != 3:
             raise ValueError("EncoderConfig: stage_widths and stage_blocks need exactly 3 entries each")
         if min(self.stage_widths) <= 0 or min(self.stage_blocks) <= 0:
@@ -51,7 +53,7 @@ class SlotAttentionConfig:
     """Added to the per-slot attention sum before the weighted mean (the reference uses 1, not 1e-8)."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "num_slots", "slot_dim", "iterations", "mlp_ratio", "normalisation_offset")
+        require_positive(self, "num_slots", "slot_dim", "iterations", "mlp_ratio", "normalisation_offset")
         _check_probability(self, "drop_path")
 
 
@@ -68,7 +70,7 @@ class LiftingConfig:
     """Sin/cos frequencies 2^0..2^(n-1) per coordinate for point and direction."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "point_dim", "pe_frequencies")
+        require_positive(self, "point_dim", "pe_frequencies")
         if self.view_aggregation not in ("single", "mean_var"):
             raise ValueError(f"LiftingConfig.view_aggregation must be 'single' or 'mean_var', got {self.view_aggregation!r}")
 
@@ -93,7 +95,7 @@ class DecoderConfig:
     """Hidden layers of the colour MLP."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")
+        require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")
         _check_probability(self, "drop_path")
 
 
@@ -109,7 +111,7 @@ class SamplingConfig:
     """Point spacing is multiplied by this in alpha = 1 - exp(-sigma * delta * scale) (the reference's 25)."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "num_points", "spacing_scale")
+        require_positive(self, "num_points", "spacing_scale")
         if self.num_fine_points < 0:
             raise ValueError(f"SamplingConfig.num_fine_points must be >= 0, got {self.num_fine_points}")
 
@@ -159,12 +161,6 @@ class ModelConfig:
     @property
     def num_fine_points(self) -> int:
         return self.sampling.num_fine_points
-
-
-def _check_positive(config, *names: str) -> None:
-    for name in names:
-        if not getattr(config, name) > 0:
-            raise ValueError(f"{type(config).__name__}.{name} must be positive, got {getattr(config, name)!r}")
 
 
 def _check_probability(config, name: str) -> None:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 
+from slotlifter_node.config_checks import require_positive
 from slotlifter_node.frames import ObjectResult
 from slotlifter_node.geometry.camera import Camera
 
@@ -32,9 +33,7 @@ class CloudConfig:
     """RANSAC iterations of the table-plane fit."""
 
     def __post_init__(self) -> None:
-        for name in ("voxel_size", "outlier_std_ratio", "plane_distance"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"CloudConfig.{name} must be positive, got {getattr(self, name)}")
+        require_positive(self, "voxel_size", "outlier_std_ratio", "plane_distance")
         for name in ("outlier_neighbors", "plane_iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"CloudConfig.{name} must be at least 1, got {getattr(self, name)}")

@@ -14,6 +14,8 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from slotlifter_node.config_checks import require_positive
+
 _INFEASIBLE = 1e6
 
 
@@ -35,9 +37,7 @@ class TrackingConfig:
     """A track unseen for more than this many seconds retires."""
 
     def __post_init__(self) -> None:
-        for name in ("overlap_voxel", "max_centroid_distance", "retire_after_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"TrackingConfig.{name} must be positive, got {getattr(self, name)}")
+        require_positive(self, "overlap_voxel", "max_centroid_distance", "retire_after_s")
         if not 0.0 <= self.overlap_weight <= 1.0 or not 0.0 <= self.min_overlap <= 1.0:
             raise ValueError("TrackingConfig.overlap_weight and min_overlap must lie in [0, 1]")
         if self.retire_after_frame_sets < 0:
