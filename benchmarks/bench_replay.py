@@ -93,7 +93,7 @@ TINY_OVERRIDES = {
     "model": {"encoder": {"feature_dim": 8, "stem_width": 8, "stage_widths": [8, 8, 8], "stage_blocks": [1, 1, 1]},
               "slot_attention": {"num_slots": 3, "slot_dim": 16}, "lifting": {"point_dim": 16},
               "decoder": {"colour_hidden": 8}, "sampling": {"num_points": 4}},
-    "data": {"image_size": [32, 32]},
+    "data": {"image_size": [32, 32], "target_size": None},
 }
 
 

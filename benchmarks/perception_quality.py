@@ -89,11 +89,20 @@ def main(argv: list[str] | None = None) -> int:
         "SlotLifter": lambda: Perception(model, preset, config, rig),
         "RANSAC+DBSCAN (GT depth)": lambda: ClusteringBaseline(BaselineConfig(), rig.scene_box),
     }
+    # the fast sampling must show what it costs in mask quality: it is scored beside the default
+    fast = dataclasses.replace(config, surface_sampling=SurfaceSampling(args.fine_points, background_skip=args.background_skip))
+    methods["SlotLifter, fast sampling"] = lambda: Perception(model, preset, fast, rig)
     quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in methods.items()}
+    del methods["SlotLifter, fast sampling"]
     # warm start is judged on the live sequence, where consecutive frame sets are alike
     methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
     live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name) for name, make in methods.items()}
-    sampling_modes = {"one pass": None, f"surface-guided, {args.fine_points} fine points": SurfaceSampling(args.fine_points)}
+    fast = SurfaceSampling(args.fine_points, background_skip=args.background_skip)
+    sampling_modes = {
+        "one pass": None,
+        f"surface-guided, {args.fine_points} fine points": SurfaceSampling(args.fine_points),
+        f"surface-guided, {args.fine_points} fine points, background skip {args.background_skip}": fast,
+    }
     latency = {
         (size, mode): measure_latency(Perception(model, preset, PerceptionConfig(render_size=(size, size), surface_sampling=sampling), rig), rig, args.latency_repeats)
         for size in args.latency_sizes
@@ -117,6 +126,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--latency-repeats", type=int, default=3)
     parser.add_argument("--latency-sizes", type=int, nargs="+", default=[64, 128], help="render resolutions to time")
     parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the surface-guided fine pass")
+    parser.add_argument("--background-skip", type=float, default=0.9, help="background probability above which the fine pass skips a pixel")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
     args = parser.parse_args(argv)
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
@@ -265,11 +275,26 @@ def run_live_sequence(method, rig: Rig, frame_sets: int, name: str) -> LiveScore
     return LiveScore(switches, tuple(scores))
 
 
-def measure_latency(perception: Perception, rig: Rig, repeats: int) -> dict[str, float]:
-    """Median seconds per stage for one 4-camera frame set (after one warm-up run)."""
+def measure_latency(perception: Perception, rig: Rig, repeats: int) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """Median seconds per stage for one 4-camera frame set (after one warm-up run), and the
+    label images of the last run (to compare sampling modes on the same frame set)."""
     frame_set, _ = held_out_frame_set(0, rig)
-    runs = [perception.process(frame_set).timings for _ in tqdm(range(repeats + 1), desc="latency", file=sys.stderr)][1:]
-    return {stage: statistics.median(run[stage] for run in runs) for stage in runs[0]}
+    results = [perception.process(frame_set) for _ in tqdm(range(repeats + 1), desc="latency", file=sys.stderr)][1:]
+    runs = [result.timings for result in results]
+    return {stage: statistics.median(run[stage] for run in runs) for stage in runs[0]}, results[-1].labels
+
+
+def label_agreement(labels: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> float:
+    """Share of pixels (all cameras) whose object label matches the reference's, after matching
+    the labels one to one (track ids of two pipelines need not be the same numbers)."""
+    truth = np.concatenate([reference[name].ravel() for name in sorted(reference)])
+    predicted = np.concatenate([labels[name].ravel() for name in sorted(reference)])
+    ids_true, true_index = np.unique(truth, return_inverse=True)
+    ids_pred, pred_index = np.unique(predicted, return_inverse=True)
+    overlap = np.zeros((len(ids_true), len(ids_pred)))
+    np.add.at(overlap, (true_index, pred_index), 1)
+    rows, cols = linear_sum_assignment(-overlap)
+    return float(overlap[rows, cols].sum() / len(truth))
 
 
 # ---- report ---------------------------------------------------------------------------------
@@ -330,9 +355,12 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         summary = summarise(list(score.scenes))
         lines.append(f"| {name} | {score.id_switches} | {summary[7]} | {summary[2]} |")
     lines += ["", f"SlotLifter latency per 4-camera frame set (median of {args.latency_repeats}, {torch.get_num_threads()} threads), seconds:", ""]
-    lines += ["| render size | sampling | encode | render | postprocess | total |", "| --- | --- | --- | --- | --- | --- |"]
-    for (size, mode), stages in latency.items():
-        lines.append(f"| {size}x{size} | {mode} | {stages['encode']:.3f} | {stages['render']:.3f} | {stages['postprocess']:.3f} | {sum(stages.values()):.3f} |")
+    lines += ["Labels: share of pixels labelled as the one-pass render of the same size labels them (ids matched one to one).", ""]
+    lines += ["| render size | sampling | encode | render | postprocess | total | labels as one pass |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for (size, mode), (stages, labels) in latency.items():
+        reference = latency[(size, "one pass")][1]
+        cells = f"{stages['encode']:.3f} | {stages['render']:.3f} | {stages['postprocess']:.3f} | {sum(stages.values()):.3f}"
+        lines.append(f"| {size}x{size} | {mode} | {cells} | {label_agreement(labels, reference):.3f} |")
     return "\n".join(lines) + "\n"
 
 

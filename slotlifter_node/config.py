@@ -19,7 +19,10 @@ class DataConfig:
     """What the model is fed."""
 
     image_size: tuple[int, int] = (128, 128)
-    """(H, W) of source and target images after resizing."""
+    """(H, W) the source images are resized to: the encoder's input (training and inference)."""
+    target_size: tuple[int, int] | None = None
+    """(H, W) of the training and evaluation target views; None = `image_size`. Smaller than
+    `image_size` gives slot attention a finer token grid at no extra rendering cost."""
     num_source_views: int = 1
     """Source views encoded per scene (the others are target views)."""
     near: float = 6.0 / 7.0
@@ -30,6 +33,8 @@ class DataConfig:
     def __post_init__(self) -> None:
         if len(self.image_size) != 2 or min(self.image_size) <= 0:
             raise ValueError(f"DataConfig.image_size must be two positive ints (H, W), got {self.image_size!r}")
+        if self.target_size is not None and (len(self.target_size) != 2 or min(self.target_size) <= 0):
+            raise ValueError(f"DataConfig.target_size must be None or two positive ints (H, W), got {self.target_size!r}")
         if self.num_source_views <= 0:
             raise ValueError(f"DataConfig.num_source_views must be positive, got {self.num_source_views}")
         if not 0.0 <= self.near < self.far:
@@ -45,8 +50,10 @@ class TrainConfig:
     ray_batch: int = 1024
     """Target rays sampled per scene per step."""
     max_steps: int = 250_000
+    optimizer: Literal["lion", "adamw"] = "lion"
+    """Lion as in the paper, or AdamW."""
     lr: float = 5e-5
-    """Peak learning rate (Lion)."""
+    """Peak learning rate."""
     weight_decay: float = 1e-3
     warmup_steps: int = 10_000
     """Linear learning-rate warm-up."""
@@ -70,6 +77,15 @@ class TrainConfig:
     """Points below this height (model units) are outside the locality box too (None: no floor)."""
     depth_loss_weight: float = 0.0
     """Weight of an optional depth loss where ground-truth depth exists (off in the paper)."""
+    slot_guidance_weight: float = 0.0
+    """Weight of the slot-guidance loss on slot attention's partition (`training.slot_guidance`;
+    needs source depth; off in the paper)."""
+    slot_guidance_position_weight: float = 1.0
+    """How much 3D position (model units) counts against colour ([0, 1]) in that partition."""
+    slot_guidance_render_weight: float = 0.0
+    """Weight of the rendering part of slot guidance (rendered slots follow slot attention's)."""
+    slot_guidance_steps: int = 250_000
+    """The slot-guidance loss is on for the first this many steps."""
     ray_views: Literal["all", "source", "novel"] = "all"
     """Camera roles training rays are drawn from ('all': source and novel, as the paper samples its target views)."""
     seed: int = 0
@@ -90,7 +106,9 @@ class TrainConfig:
             self, "scene_batch", "ray_batch", "max_steps", "lr", "lr_half_life", "grad_clip", "background_box",
             "log_every", "val_every", "val_scenes", "checkpoint_every", "keep_checkpoints",
         )
-        for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight"):
+        for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
+                     "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
+                     "slot_guidance_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start"):

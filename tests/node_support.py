@@ -27,7 +27,7 @@ TINY_OVERRIDES = {
         "slot_attention": {"num_slots": 4, "slot_dim": 32},
         "encoder": {"feature_dim": 16, "stem_width": 8, "stage_widths": [8, 16, 16], "stage_blocks": [1, 1, 1]},
     },
-    "data": {"image_size": [32, 32]},
+    "data": {"image_size": [32, 32], "target_size": None},
 }
 RENDER_SIZE = 16
 IMAGE_WIDTH = 64

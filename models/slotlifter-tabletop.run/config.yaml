@@ -36,6 +36,9 @@ model:
     spacing_scale: 25.0
 data:
   image_size:
+  - 128
+  - 128
+  target_size:
   - 64
   - 64
   num_source_views: 4
@@ -44,20 +47,25 @@ data:
 train:
   scene_batch: 2
   ray_batch: 128
-  max_steps: 12000
-  lr: 0.0002
+  max_steps: 8000
+  optimizer: adamw
+  lr: 0.0005
   weight_decay: 0.001
   warmup_steps: 300
   lr_half_life: 6000
   min_lr_factor: 0.02
   grad_clip: 0.5
   slot_noise_steps: 3000
-  lift_anneal_steps: 4000
+  lift_anneal_steps: 500
   lift_keep_start: 0.01
   locality_steps: 12000
   background_box: 1.0
   background_floor: -0.35000000000000003
   depth_loss_weight: 0.1
+  slot_guidance_weight: 1.0
+  slot_guidance_position_weight: 3.0
+  slot_guidance_render_weight: 0.3
+  slot_guidance_steps: 250000
   ray_views: all
   seed: 0
   log_every: 25

@@ -85,7 +85,8 @@ def measure(preset_name: str, chunk_size: int = DEFAULT_CHUNK) -> ModelInfo:
         encoding = model.encode_scene(source)
     render_macs = [_count_macs(lambda r=r: model.render_rays(encoding, synthetic_rays(preset, 1, r)))[0] for r in _PROBE_RAYS]
     with torch.no_grad():
-        view_rays = preset.data.image_size[0] * preset.data.image_size[1]
+        target_height, target_width = preset.data.target_size or preset.data.image_size
+        view_rays = target_height * target_width
         chunk = min(chunk_size, view_rays)
         render_peaks = [_peak_live_bytes(lambda r=r: model.render_rays(encoding, synthetic_rays(preset, 1, r))) for r in _PROBE_RAYS]
         encoding_bytes = sum(t.numel() * t.element_size() for t in (encoding.features, encoding.slots, encoding.attention))

@@ -93,12 +93,15 @@ class SourceImages:
     images: [V, 3, H, W] RGB in [0, 1], undistorted.
     intrinsics: [V, 3, 3] pixels, for H x W.
     cam_to_world: [V, 4, 4] model units.
+    depth: [V, H, W] z-depth along each optical axis, model units, NaN where nothing was hit
+        (training-only guidance; the model never sees it).
     """
 
     names: tuple[str, ...]
     images: Tensor
     intrinsics: Tensor
     cam_to_world: Tensor
+    depth: Tensor
 
     def batched(self) -> SourceViews:
         """This scene alone as a batch of one."""
@@ -140,6 +143,7 @@ class Batch:
     source: the padded source views ([B, V_max, ...], `view_mask` marks real views).
     rays: [B, R] target rays.
     target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R].
+    source_depth: [B, V_max, H, W] z-depth of the source views (NaN = no surface or padded view).
     """
 
     scene_ids: tuple[str, ...]
@@ -148,6 +152,7 @@ class Batch:
     target_rgb: Tensor
     target_depth: Tensor
     target_instance: Tensor
+    source_depth: Tensor
 
     def to(self, device: torch.device | str) -> "Batch":
         return Batch(
@@ -157,6 +162,7 @@ class Batch:
             self.target_rgb.to(device),
             self.target_depth.to(device),
             self.target_instance.to(device),
+            self.source_depth.to(device),
         )
 
 
@@ -202,7 +208,8 @@ class SceneRayDataset(torch.utils.data.Dataset):
         seed: int = 0,
     ) -> None:
         self.scenes = scenes
-        self.height, self.width = data.image_size
+        self.source_size = data.image_size
+        self.height, self.width = data.target_size or data.image_size
         self.near, self.far = data.near, data.far
         self.ray_batch = ray_batch
         self.target_roles = tuple(target_roles)
@@ -243,28 +250,31 @@ class SceneRayDataset(torch.utils.data.Dataset):
         cameras = meta.source_cameras[: self.max_source_views]
         if not cameras:
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with role 'source'")
-        images, intrinsics, poses = [], [], []
+        images, intrinsics, poses, depths = [], [], [], []
         for camera in cameras:
-            resized, view = self._view(index, camera)
+            resized, view = self._view(index, camera, self.source_size)
             rgb = cv2.undistort(view.rgb, resized.K, resized.dist) if resized.has_distortion else view.rgb
             images.append(torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 255.0)
             intrinsics.append(torch.from_numpy(resized.K).float())
             poses.append(torch.from_numpy(meta.scene_box.pose_to_model(resized.cam_to_world)).float())
-        return SourceImages(tuple(c.name for c in cameras), torch.stack(images), torch.stack(intrinsics), torch.stack(poses))
+            depths.append(torch.from_numpy(meta.scene_box.distance_to_model(view.depth.astype(np.float32))).float())
+        names = tuple(c.name for c in cameras)
+        return SourceImages(names, torch.stack(images), torch.stack(intrinsics), torch.stack(poses), torch.stack(depths))
 
-    def _view(self, index: int, camera: Camera) -> tuple[Camera, ViewImages]:
-        """The camera and its images at the data config's image size."""
+    def _view(self, index: int, camera: Camera, size_hw: tuple[int, int] | None = None) -> tuple[Camera, ViewImages]:
+        """The camera and its images at (H, W) `size_hw` (default: the target size)."""
+        height, width = size_hw or (self.height, self.width)
         view = self.scenes.view(index, camera)
-        if (camera.height, camera.width) == (self.height, self.width):
+        if (camera.height, camera.width) == (height, width):
             return camera, view
-        size = (self.width, self.height)
+        size = (width, height)
         resized = ViewImages(
             rgb=cv2.resize(view.rgb, size, interpolation=cv2.INTER_AREA),
             # nearest neighbour: averaging depths or ids across an object edge invents surfaces
             depth=cv2.resize(view.depth, size, interpolation=cv2.INTER_NEAREST),
             instance=cv2.resize(view.instance, size, interpolation=cv2.INTER_NEAREST),
         )
-        return camera.resized(self.width, self.height), resized
+        return camera.resized(width, height), resized
 
 
 def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta) -> TargetRays:
@@ -315,6 +325,15 @@ def collate_sources(sources: Sequence[SourceImages]) -> SourceViews:
     return SourceViews(images, intrinsics, cam_to_world, view_mask)
 
 
+def _padded_depth(sources: Sequence[SourceImages]) -> Tensor:
+    """[B, V_max, H, W] source depths, NaN in padded views."""
+    num_views = max(source.depth.shape[0] for source in sources)
+    depth = torch.full((len(sources), num_views) + tuple(sources[0].depth.shape[-2:]), float("nan"))
+    for b, source in enumerate(sources):
+        depth[b, : source.depth.shape[0]] = source.depth
+    return depth
+
+
 def make_collate(near: float, far: float):
     """A DataLoader `collate_fn` giving a `Batch` with the data config's near/far on every ray."""
 
@@ -327,6 +346,7 @@ def make_collate(near: float, far: float):
             target_rgb=torch.stack([t.rgb for t in targets]),
             target_depth=torch.stack([t.depth for t in targets]),
             target_instance=torch.stack([t.instance for t in targets]),
+            source_depth=_padded_depth([sample.source for sample in samples]),
         )
 
     return collate

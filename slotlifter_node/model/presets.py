@@ -57,10 +57,10 @@ def _real_preset(name: str, image_size: tuple[int, int], near: float, far: float
 # the whole workspace from every camera. The background box 1.0 is the workspace itself.
 # Widths chosen by measurement: at 64x64 the decoder's points (scenes x rays x P) dominate the
 # step, not the encoder; D 64 with 2 x 256 x 48 points took 0.60 s a step, over the 0.5 s budget.
-# Measured: one training step (encode, render, MSE, backward, Lion) of this preset takes a median
-# 0.316 s on the 2 CPU cores (`python benchmarks/bench_model.py`, load 1.8; table in
-# benchmarks/results/bench_model.md); the real training loop, data loading included, ran at
-# about 3.1 steps/s on the same machine when nothing else ran.
+# Measured: one training step (encode, render, MSE, backward, Lion) at 64x64 source images took a
+# median 0.316 s on the 2 CPU cores (`python benchmarks/bench_model.py`, load 1.8; table in
+# benchmarks/results/bench_model.md); with today's recipe (128x128 sources, AdamW, slot
+# guidance) the real training loop, data loading included, runs at about 2.7 steps/s there.
 _TABLETOP_SMALL = Preset(
     "tabletop-small",
     ModelConfig(
@@ -69,15 +69,22 @@ _TABLETOP_SMALL = Preset(
         lifting=LiftingConfig(view_aggregation="mean_var"),
         sampling=SamplingConfig(num_points=32),
     ),
-    DataConfig(image_size=(64, 64), num_source_views=4, near=0.5, far=5.0),
-    # The paper's 250k-step schedule never leaves warm-up on a CPU: compressed to a run of hours,
-    # with a larger Lion step, the locality box on for the whole run and a floor 1 cm above the
-    # table top (the sim rig's workspace box: centre z 0.115 m, half extent 0.3 m, table at z 0),
-    # so the background slot owns the table from the first step; depth supervision from the sim.
+    # Source images go to the encoder at 128x128 (the 64x64 data upsampled) while targets stay at
+    # 64x64: the finer 32x32 token grid lets slot attention separate objects a few pixels wide
+    # (a perfect 16x16 token partition scores FG-ARI 0.77 on the val views, 32x32 0.94).
+    DataConfig(image_size=(128, 128), target_size=(64, 64), num_source_views=4, near=0.5, far=5.0),
+    # The paper's 250k-step schedule never leaves warm-up on a CPU. Compressed to a run of hours,
+    # and changed where measurement said so (models/slotlifter-tabletop.md): AdamW instead of
+    # Lion, the locality box on for the whole run with a floor 1 cm above the table top (the sim
+    # rig's workspace box: centre z 0.115 m, half extent 0.3 m, table at z 0), so the background
+    # slot owns the table from the first step; lifted features for every ray after 500 steps;
+    # depth supervision from the sim; and slot guidance (`training.slot_guidance`), without
+    # which no run here ever left the one-slot phase.
     dataclasses.replace(
-        _PAPER_TRAIN, scene_batch=2, ray_batch=128, max_steps=12_000, lr=2e-4, warmup_steps=300,
-        lr_half_life=6_000, slot_noise_steps=3_000, lift_anneal_steps=4_000, locality_steps=12_000,
+        _PAPER_TRAIN, scene_batch=2, ray_batch=128, max_steps=7_000, optimizer="adamw", lr=5e-4, warmup_steps=300,
+        lr_half_life=6_000, slot_noise_steps=3_000, lift_anneal_steps=500, locality_steps=12_000,
         background_box=1.0, background_floor=(0.01 - 0.115) / 0.3, depth_loss_weight=0.1,
+        slot_guidance_weight=1.0, slot_guidance_position_weight=3.0, slot_guidance_render_weight=0.3,
         val_every=500, val_scenes=3, checkpoint_every=250,
     ),
 )

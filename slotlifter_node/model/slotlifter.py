@@ -92,6 +92,14 @@ class SlotLifter(nn.Module):
         ]
         return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
 
+    def with_points_per_ray(self, points_per_ray: int) -> "SlotLifter":
+        """The same network (shared weights, eval mode) sampling another number of points per ray.
+        Nothing in the weights depends on the number of samples; only the sampler does."""
+        sampling = dataclasses.replace(self.config.sampling, num_points=points_per_ray)
+        twin = SlotLifter(dataclasses.replace(self.config, sampling=sampling))
+        twin.load_state_dict(self.state_dict(), assign=True)
+        return twin.eval()
+
     def _render_chunk(self, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None, generator) -> RenderOutput:
         keep = None
         if keep_ratio < 1.0:

@@ -58,9 +58,11 @@ class PerceptionConfig:
     chunk_size: int = 8192
     """Rays per model call while rendering (bounds memory)."""
     surface_sampling: SurfaceSampling | None = None
-    """Render in two passes, few samples near the surfaces found by a coarse pass; None = one pass.
-    Off until its mask quality is measured with a trained checkpoint; it cut the 64x64 render time
-    from 29.8 s to 6.1 s (untrained tabletop-small, benchmarks/results/perception_quality.md)."""
+    """Render in two passes: a coarse pass finds the surfaces and the table, then few samples per
+    ray near the surfaces (and, with `background_skip`, only where an object may be); None = one
+    pass, every pixel, all the model's samples. Off by default: with the shipped model it is 6x
+    faster at 64x64 (1.3 s against 8.4 s) but fewer objects reach F >= 0.75 (17 % against 38 %,
+    benchmarks/results/perception_quality.md)."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: on the live rig (9 frame sets, untrained model) it gave 4 id switches against 0 without;
@@ -95,7 +97,7 @@ class Perception:
         self.tracker = Tracker(config.tracking)
         self._previous_slots: torch.Tensor | None = None
         self._device = next(model.parameters()).device
-        self._fine_model = None if config.surface_sampling is None else _with_points_per_ray(model, config.surface_sampling.fine_points)
+        self._fine_model = None if config.surface_sampling is None else model.with_points_per_ray(config.surface_sampling.fine_points)
         # a single-view lifting layer has no way to combine cameras
         self.max_views = 1 if preset.model.lifting.view_aggregation == "single" else None
 
@@ -201,17 +203,6 @@ class Perception:
         if len(cloud) < 3 or fit_plane(cloud.points, self.config.cloud).inlier_ratio < self.config.plane_inlier_ratio:
             return None
         return object_result(0, 0, cloud, _native_masks(0, evidence), _slot_confidence(0, evidence))
-
-
-def _with_points_per_ray(model, points_per_ray: int):
-    """The same network (shared weights, eval mode) sampling another number of points per ray.
-
-    Nothing in the model's weights depends on the number of samples; only its sampler does.
-    """
-    sampling = dataclasses.replace(model.config.sampling, num_points=points_per_ray)
-    twin = type(model)(dataclasses.replace(model.config, sampling=sampling))
-    twin.load_state_dict(model.state_dict(), assign=True)
-    return twin.eval()
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,7 +4,9 @@ All cameras' rays go through the model in one batch (chunked), confined to the s
 outside it there is nothing to find, so the model's fixed number of samples per ray is spent
 where the objects and the table are, and rays that miss the box are not rendered at all.
 Optionally (`SurfaceSampling`) a cheap coarse pass finds the surfaces first and the full-
-resolution pass samples only near them, with far fewer points per ray.
+resolution pass samples only near them, with far fewer points per ray - and, with
+`background_skip`, only where an object is near: on a tabletop most pixels see nothing but
+table, and the coarse pass has already said so.
 """
 
 from __future__ import annotations
@@ -63,12 +65,17 @@ class SurfaceSampling:
     """Model units before the nearest and beyond the farthest surface of a pixel's coarse neighbourhood."""
     min_opacity: float = 0.02
     """Pixels whose coarse neighbourhood stays below this opacity are empty and not rendered again."""
+    background_skip: float | None = None
+    """Pixels whose whole 3x3 coarse neighbourhood is background with at least this probability
+    keep the coarse pass's values (upsampled) and are not rendered again; None renders them all."""
 
     def __post_init__(self) -> None:
         if self.fine_points < 1 or self.coarse_factor < 1:
             raise ValueError(f"SurfaceSampling: fine_points and coarse_factor must be >= 1, got {self.fine_points}, {self.coarse_factor}")
         if self.window < 0 or not 0.0 <= self.min_opacity <= 1.0:
             raise ValueError(f"SurfaceSampling: need window >= 0 and min_opacity in [0, 1], got {self.window}, {self.min_opacity}")
+        if self.background_skip is not None and not 0.0 <= self.background_skip <= 1.0:
+            raise ValueError(f"SurfaceSampling.background_skip must be in [0, 1] or None, got {self.background_skip}")
 
 
 @torch.inference_mode()
@@ -100,14 +107,58 @@ def render_views_surface_guided(
     """`render_views` in two passes (see `SurfaceSampling`); fine_model samples `fine_points` per ray."""
     coarse_cameras = [c.resized(max(1, c.width // sampling.coarse_factor), max(1, c.height // sampling.coarse_factor)) for c in cameras]
     coarse = _render(model, encoding, *_camera_rays(coarse_cameras, scene_box, interval), chunk_size)
-    coarse_views = _split_flat(coarse_cameras, coarse[0], coarse[1])  # surface and opacity
-    windows = [_fine_window(view, camera, sampling) for view, camera in zip(coarse_views, cameras)]
+    coarse_views = _split_flat(coarse_cameras, *coarse)  # surface, opacity, slot_probs
+    windows = [_fine_window(view[:2], camera, sampling) for view, camera in zip(coarse_views, cameras)]
     origins, directions, near, far = _camera_rays(cameras, scene_box, interval)
     window_near = np.concatenate([w[0] for w in windows])
     window_far = np.concatenate([w[1] for w in windows])
     near, far = np.maximum(near, window_near), np.minimum(far, window_far)
+    settled = np.zeros(len(near), dtype=bool)
+    if sampling.background_skip is not None:
+        settled = np.concatenate([_settled_background(view[2], camera, sampling.background_skip) for view, camera in zip(coarse_views, cameras)])
+        far = np.where(settled, -np.inf, far)  # an empty interval: not rendered again
     surface, opacity, slot_probs = _render(fine_model, encoding, origins, directions, near, far, chunk_size)
+    if settled.any():
+        upsampled = [np.concatenate(arrays) for arrays in zip(*map(_upsampled, coarse_views, coarse_cameras, cameras))]
+        for fine, coarse_value in zip((surface, opacity, slot_probs), upsampled):
+            fine[settled] = coarse_value[settled]
     return _split_per_camera(cameras, scene_box.distance_to_world(surface), opacity, slot_probs)
+
+
+def _settled_background(slot_probs: np.ndarray, camera: Camera, threshold: float) -> np.ndarray:
+    """(h*w,) bool per full-resolution pixel: its 3x3 coarse neighbourhood is all background
+    (slot 0) with probability >= threshold, so a finer look cannot find an object there."""
+    least = cv2.erode(slot_probs[..., 0].astype(np.float32), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    settled = cv2.resize(least, (camera.width, camera.height), interpolation=cv2.INTER_NEAREST) >= threshold
+    # beyond the outermost coarse pixel centres interpolation would extrapolate: render those
+    rows = camera.height // (2 * slot_probs.shape[0]) + 1
+    cols = camera.width // (2 * slot_probs.shape[1]) + 1
+    settled[:rows], settled[-rows:], settled[:, :cols], settled[:, -cols:] = False, False, False, False
+    return settled.reshape(-1)
+
+
+def _upsampled(coarse_view: tuple[np.ndarray, ...], coarse_camera: Camera, camera: Camera) -> tuple[np.ndarray, ...]:
+    """Coarse (h', w', ...) surface, opacity, slot_probs -> flat full-resolution (h*w, ...) arrays.
+
+    Bilinear: a settled pixel's coarse neighbours are all background, so no object edge is
+    blended in. The surface is interpolated as inverse z-depth, which is affine in the pixel
+    coordinates on a plane, so table points land on the table; a missing surface stays missing.
+    """
+    size = (camera.width, camera.height)
+    surface, opacity, slot_probs = coarse_view
+    with np.errstate(divide="ignore"):
+        inverse_z = 1.0 / (surface * _axis_cosines(coarse_camera).reshape(surface.shape))
+    inverse_z = cv2.resize(inverse_z.astype(np.float32), size, interpolation=cv2.INTER_LINEAR).reshape(-1)
+    with np.errstate(divide="ignore"):
+        fine_surface = 1.0 / (inverse_z * _axis_cosines(camera))
+    resized = [cv2.resize(array.astype(np.float32), size, interpolation=cv2.INTER_LINEAR) for array in (opacity, slot_probs)]
+    return (fine_surface,) + tuple(array.reshape(camera.width * camera.height, *coarse.shape[2:]) for array, coarse in zip(resized, (opacity, slot_probs)))
+
+
+def _axis_cosines(camera: Camera) -> np.ndarray:
+    """(h*w,) cosine between each pixel's ray and the optical axis (distance * cosine = z-depth)."""
+    _, directions = camera.pixel_rays()
+    return directions @ camera.cam_to_world[:3, 2]
 
 
 def _fine_window(coarse: tuple[np.ndarray, np.ndarray], camera: Camera, sampling: SurfaceSampling) -> tuple[np.ndarray, np.ndarray]:

@@ -26,6 +26,7 @@ class StepLosses:
     total: float
     colour: float
     depth: float | None
+    guidance: float | None
     psnr: float
     grad_norm: float
 
@@ -46,7 +47,8 @@ class RunMonitor:
     def after_step(self, step: int, losses: StepLosses, schedule: StepSchedule) -> None:
         self.recent = (self.recent + [losses])[-self.log_every :]
         self.progress.update(1)
-        self.progress.set_postfix(loss=f"{losses.total:.4f}", psnr=f"{losses.psnr:.2f}", refresh=False)
+        extra = {} if losses.guidance is None else {"guide": f"{losses.guidance:.3f}"}
+        self.progress.set_postfix(loss=f"{losses.total:.4f}", psnr=f"{losses.psnr:.2f}", **extra, refresh=False)
         if step % self.log_every == 0:
             for name, value in dataclasses.asdict(losses).items():
                 if value is not None:

@@ -24,7 +24,7 @@ import yaml
 from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 
-from slotlifter_node.config import Preset
+from slotlifter_node.config import Preset, TrainConfig
 from slotlifter_node.data.datasets import Batch, SceneRayDataset, make_collate, open_scenes
 from slotlifter_node.model.presets import load_preset, preset_to_dict
 from slotlifter_node.model.slotlifter import SlotLifter
@@ -40,7 +40,8 @@ from slotlifter_node.training.distributed import (
 from slotlifter_node.training.monitor import RunMonitor, StepLosses
 from slotlifter_node.training.optim import build_optimizer, set_learning_rate
 from slotlifter_node.training.schedules import StepSchedule, schedule_at
-from slotlifter_node.types import RenderOutput
+from slotlifter_node.training.slot_guidance import render_guidance_loss, slot_guidance_loss
+from slotlifter_node.types import LocalityBox, RenderOutput
 
 RAY_ROLES = {"all": ("source", "novel"), "source": ("source",), "novel": ("novel",)}
 
@@ -87,14 +88,17 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             set_learning_rate(optimizer, schedule.lr)
             batch = batch.to(context.device)
             with _autocast(context.device):
-                output = render_step(batch, schedule)
+                output, attention = render_step(batch, schedule)
             loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight)
+            guidance = _guidance(output, attention, batch, train_cfg, step)
+            if guidance is not None:
+                loss = loss + guidance
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             grad_norm = nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
             optimizer.step()
             step += 1
-            losses = _step_losses(loss, colour_loss, depth_loss, grad_norm, context)  # every rank joins the reduction
+            losses = _step_losses(loss, colour_loss, depth_loss, guidance, grad_norm, context)  # every rank joins the reduction
             if monitor is not None:
                 monitor.after_step(step, losses, schedule)
                 if step % train_cfg.val_every == 0:
@@ -120,9 +124,34 @@ class _RenderStep(nn.Module):
         super().__init__()
         self.model = model
 
-    def forward(self, batch: Batch, schedule: StepSchedule) -> RenderOutput:
+    def forward(self, batch: Batch, schedule: StepSchedule) -> tuple[RenderOutput, Tensor]:
+        """-> the rendered rays and slot attention's weights [B, K, V, h, w] (for slot guidance)."""
         encoding = self.model.encode_scene(batch.source, slot_noise=schedule.slot_noise)
-        return self.model.render_rays(encoding, batch.rays, lift_keep_ratio=schedule.lift_keep_ratio, background_box=schedule.background_box)
+        output = self.model.render_rays(encoding, batch.rays, lift_keep_ratio=schedule.lift_keep_ratio, background_box=schedule.background_box)
+        return output, encoding.attention
+
+
+# a source view sees a ray's surface point if its own depth there is within this (model units)
+_VISIBILITY_TOLERANCE = 0.05
+
+
+def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: TrainConfig, step: int) -> Tensor | None:
+    """The weighted slot-guidance loss of this step, None while it is off."""
+    if step >= train.slot_guidance_steps or train.slot_guidance_weight == train.slot_guidance_render_weight == 0:
+        return None
+    loss = torch.zeros((), device=attention.device)
+    if train.slot_guidance_weight > 0:
+        box = LocalityBox(train.background_box, train.background_floor)
+        partition = slot_guidance_loss(attention.float(), batch.source, batch.source_depth, box, train.slot_guidance_position_weight)
+        loss = loss + train.slot_guidance_weight * partition
+    if train.slot_guidance_render_weight > 0:
+        rays = batch.rays
+        follow = render_guidance_loss(
+            output.slot_probs, attention.float(), rays.origins, rays.directions, batch.target_depth,
+            batch.source, batch.source_depth, _VISIBILITY_TOLERANCE,
+        )
+        loss = loss + train.slot_guidance_render_weight * follow
+    return loss
 
 
 def training_loss(output: RenderOutput, batch: Batch, depth_weight: float) -> tuple[Tensor, Tensor, Tensor | None]:
@@ -138,12 +167,15 @@ def training_loss(output: RenderOutput, batch: Batch, depth_weight: float) -> tu
     return colour + depth_weight * depth, colour, depth
 
 
-def _step_losses(loss: Tensor, colour: Tensor, depth: Tensor | None, grad_norm: Tensor, context: DistributedContext) -> StepLosses:
+def _step_losses(
+    loss: Tensor, colour: Tensor, depth: Tensor | None, guidance: Tensor | None, grad_norm: Tensor, context: DistributedContext
+) -> StepLosses:
     colour_mse = mean_over_ranks(colour.item(), context)
     return StepLosses(
         total=mean_over_ranks(loss.item(), context),
         colour=colour_mse,
         depth=None if depth is None else mean_over_ranks(depth.item(), context),
+        guidance=None if guidance is None else mean_over_ranks(guidance.item(), context),
         psnr=-10.0 * torch.log10(torch.tensor(max(colour_mse, 1e-10))).item(),
         grad_norm=float(grad_norm),
     )
@@ -185,7 +217,7 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
     else:
         model, _, state = ckpt.load_checkpoint(latest, map_location="cpu", expected=preset)
     model.to(context.device).train()
-    optimizer = build_optimizer(model.parameters(), preset.train.lr, preset.train.weight_decay)
+    optimizer = build_optimizer(model.parameters(), preset.train.lr, preset.train.weight_decay, preset.train.optimizer)
     if state is not None:
         optimizer.load_state_dict(state.optimizer)
         ckpt.restore_rng_state(state.rng)

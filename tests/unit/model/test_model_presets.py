@@ -66,6 +66,9 @@ def test_overrides_apply_nested_values():
         ({"model": {"decoder": {"drop_path": 1.5}}}, r"model\.decoder: DecoderConfig\.drop_path must be in"),
         ({"model": {"encoder": 3}}, r"model\.encoder: expected a mapping"),
         ({"data": {"num_source_views": 4}}, r"view_aggregation 'single' needs data\.num_source_views 1"),
+        ({"train": {"optimizer": "sgd"}}, r"train\.optimizer: must be one of \('lion', 'adamw'\)"),
+        ({"train": {"slot_guidance_weight": -1.0}}, r"TrainConfig\.slot_guidance_weight must be >= 0"),
+        ({"data": {"target_size": [0, 64]}}, r"DataConfig\.target_size must be None or two positive ints"),
     ],
 )
 def test_bad_overrides_fail_naming_the_key(overrides, message):

@@ -116,6 +116,9 @@ class KnownSceneModel(torch.nn.Module):
         slots = torch.randn(1, self.num_slots + 1, 4)  # the pipeline decodes one frame set at a time
         return SceneEncoding(slots, torch.zeros(1), torch.zeros(1), source)
 
+    def with_points_per_ray(self, points_per_ray: int) -> "KnownSceneModel":
+        return self  # the analytic field does not sample along rays
+
     def render_rays(self, encoding: SceneEncoding, rays: Rays, *, chunk_size=None, **_) -> RenderOutput:
         origins = self.scene_box.points_to_world(rays.origins[0].double().numpy())
         directions = rays.directions[0].double().numpy()

@@ -45,10 +45,12 @@ def scene():
     return KnownSceneModel(SEPARATED), cameras
 
 
-def test_clouds_land_on_the_true_surfaces(scene):
+@pytest.mark.parametrize("sampling", [None, SurfaceSampling(8, background_skip=0.9)], ids=["one pass", "fast two-pass"])
+def test_clouds_land_on_the_true_surfaces(scene, sampling):
+    """Also with the table filled in from the coarse pass: its points must stay on the table."""
     model, cameras = scene
     frames, truth = frame_set(SEPARATED, cameras)
-    result = Perception(model, PRESET, PerceptionConfig(), SCENE_BOX).process(frames)
+    result = Perception(model, PRESET, PerceptionConfig(surface_sampling=sampling), SCENE_BOX).process(frames)
 
     matched = match_objects(result, truth)
     assert sorted(matched) == [1, 2, 3] and len(result.objects) == 3
@@ -197,19 +199,48 @@ def test_slots_with_too_few_pixels_are_not_published(scene):
     assert result.objects == () and all(np.all(labels == 0) for labels in result.labels.values())
 
 
-def test_surface_guided_sampling_still_lands_on_the_surfaces(scene):
-    """The fine pass only samples near the coarse pass's surfaces; the known field has sharp ones."""
+class _RayCounter:
+    """Passes render_rays through to the known field, counting the rays it is asked for."""
+
+    def __init__(self, model) -> None:
+        self.model, self.rays = model, 0
+
+    def render_rays(self, encoding, rays, **kwargs):
+        self.rays += rays.num_rays
+        return self.model.render_rays(encoding, rays, **kwargs)
+
+
+def _one_and_two_pass(scene, sampling: SurfaceSampling):
+    """One-pass and surface-guided renders of the known field at 64x64, and the fine pass's ray count."""
     model, cameras = scene
     render_cameras = [c.resized(64, 64) for c in cameras]
     interval = RayInterval(PRESET.data.near, PRESET.data.far, 1.1)
     encoding = model.encode_scene(None)
     one_pass = render_views(model, encoding, render_cameras, SCENE_BOX, interval, 4096)
-    two_pass = render_views_surface_guided(model, model, encoding, render_cameras, SCENE_BOX, interval, 4096, SurfaceSampling(8, window=0.1))
+    fine = _RayCounter(model)
+    two_pass = render_views_surface_guided(model, fine, encoding, render_cameras, SCENE_BOX, interval, 4096, sampling)
+    return one_pass, two_pass, fine.rays
+
+
+def test_surface_guided_sampling_still_lands_on_the_surfaces(scene):
+    """The fine pass only samples near the coarse pass's surfaces; the known field has sharp ones."""
+    one_pass, two_pass, _ = _one_and_two_pass(scene, SurfaceSampling(8, window=0.1))
     for single, guided in zip(one_pass, two_pass):
         agree = single.slot_probs.argmax(-1) == guided.slot_probs.argmax(-1)
         assert agree.mean() > 0.99
         both = np.isfinite(single.distance) & np.isfinite(guided.distance)
         assert np.abs(single.distance[both] - guided.distance[both]).max() < 1e-4
+
+
+def test_background_skip_renders_only_near_objects_and_keeps_the_labels(scene):
+    """Pixels whose coarse neighbourhood is surely table keep the coarse values; the rest match one pass."""
+    _, _, all_rays = _one_and_two_pass(scene, SurfaceSampling(8, window=0.1))
+    one_pass, skipping, skipped_rays = _one_and_two_pass(scene, SurfaceSampling(8, window=0.1, background_skip=0.9))
+    assert skipped_rays < 0.5 * all_rays
+    for single, skipped in zip(one_pass, skipping):
+        assert (single.slot_probs.argmax(-1) == skipped.slot_probs.argmax(-1)).mean() > 0.98
+        objects = single.slot_probs.argmax(-1) > 0
+        assert (skipped.slot_probs.argmax(-1)[objects] > 0).mean() > 0.95
 
 
 @pytest.mark.slow

@@ -34,7 +34,7 @@ def _global_batch(data_dir: Path, indices: list[int]):
 def _one_step(module, model, batch) -> tuple[dict, dict]:
     """(gradients, parameters after one Lion step)."""
     optimizer = build_optimizer(model.parameters(), LR, 1e-3)
-    loss, _, _ = training_loss(module(batch, SCHEDULE), batch, 0.0)
+    loss, _, _ = training_loss(module(batch, SCHEDULE)[0], batch, 0.0)
     loss.backward()
     grads = {name: p.grad.clone() for name, p in model.named_parameters()}
     optimizer.step()

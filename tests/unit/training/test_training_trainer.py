@@ -24,7 +24,7 @@ RIG = "calibration/rigs/sim-tabletop-4cam.yaml"
 # tabletop-small with narrow widths and few rays, so 20 steps take seconds on a loaded CPU
 TINY = {
     "model": TINY_MODEL,
-    "data": {"image_size": [32, 32]},
+    "data": {"image_size": [32, 32], "target_size": None},
     "train": {"ray_batch": 32, "warmup_steps": 5, "val_every": 10, "checkpoint_every": 10, "log_every": 5, "val_scenes": 1, "depth_loss_weight": 0.1},
 }
 
@@ -141,3 +141,25 @@ def test_training_loss_averages_passes_and_masks_missing_depth():
     assert colour.item() == pytest.approx(0.375) and depth.item() == pytest.approx(0.75)
     assert total.item() == pytest.approx(0.375 + 0.075)
     assert training_loss(fine, FakeBatch, depth_weight=0.0)[2] is None
+
+
+@pytest.mark.slow
+def test_slot_guidance_and_adamw_train_with_a_finer_source_grid(data_dir, tmp_path):
+    """Slot guidance (both parts), AdamW and source images larger than the targets, together."""
+    guided = {
+        "model": TINY_MODEL,
+        "data": {"image_size": [48, 48], "target_size": [32, 32]},
+        "train": {
+            **TINY["train"], "optimizer": "adamw", "lr": 1e-3,
+            "slot_guidance_weight": 1.0, "slot_guidance_position_weight": 3.0, "slot_guidance_render_weight": 1.0,
+        },
+    }
+    config = tmp_path / "guided.yaml"
+    config.write_text(yaml.safe_dump(guided))
+    out = tmp_path / "guided"
+    assert train(_options(data_dir, config, out, steps=10)) == 10
+    state = torch.load(latest_checkpoint(out), weights_only=False)
+    assert state["config"]["train"]["optimizer"] == "adamw"
+    assert "exp_avg" in next(iter(state["optimizer"]["state"].values()))  # AdamW's moments, not Lion's
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert rows[-1]["step"] == 10 and rows[-1]["train_loss"] > 0

@@ -1,0 +1,108 @@
+"""Slot guidance: an optional training-only loss on slot attention's token partition.
+
+Why: on a CPU budget the reconstruction loss alone leaves every slot the same ("one grey slot
+per scene"): with identical slots the decoder's point-slot mapping is uniform, so every slot
+gets the same gradient and nothing breaks the symmetry. This loss acts on the attention maps
+of slot attention directly, with no labels, only what an RGB-D rig measures at training time:
+
+- background: tokens whose surface point lies outside the locality box (the table, the room,
+  or no surface at all) should go to the background slot, the others should not - the same
+  box the decoder's locality constraint uses, so both agree which slot is the background;
+- objects: among the object slots, the partition of the remaining tokens should be compact in
+  colour and 3D position (the soft k-means distortion), which on a tabletop is what objects are;
+- rendering (`render_guidance_loss`): the slot a rendered ray ends in should be the slot that
+  holds its surface point in the source views that see it - so the 3D decoder inherits the
+  partition instead of waiting for reconstruction alone to discover one.
+
+Off (weight 0) in every paper preset.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from slotlifter_node.geometry.rays import pixel_rays, project_points
+from slotlifter_node.model.lifting import sample_maps
+from slotlifter_node.types import LocalityBox, SourceViews
+
+_EPS = 1e-6
+
+
+def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int]) -> tuple[Tensor, Tensor]:
+    """What each encoder token sees: its mean colour and its surface point.
+
+    source: [B, V, ...] views; depth: [B, V, H, W] z-depth, model units (NaN = none);
+    token_size: (h, w) of the feature map. Returns colour [B, V*h*w, 3] and points
+    [B, V*h*w, 3] in model units (NaN where the token's centre pixel has no surface).
+    """
+    height, width = token_size
+    batch, views = source.batch_size, source.num_views
+    colour = F.adaptive_avg_pool2d(source.images.flatten(0, 1), token_size)  # [B*V, 3, h, w]
+    colour = colour.unflatten(0, (batch, views)).permute(0, 1, 3, 4, 2).reshape(batch, -1, 3)
+    # one pixel near each token's centre, not a mean: averaging depths across an object's edge
+    # puts points in mid-air; the ray goes through that same pixel, so the point is exact
+    full_height, full_width = source.image_size
+    rows = ((torch.arange(height) + 0.5) * full_height / height).long()
+    cols = ((torch.arange(width) + 0.5) * full_width / width).long()
+    z = depth[:, :, rows][..., cols].reshape(batch, views, -1)
+    pixels = torch.stack(torch.meshgrid(cols + 0.5, rows + 0.5, indexing="xy"), dim=-1).reshape(-1, 2)
+    origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixels.to(source.intrinsics))  # [B, V, h*w, 3]
+    along_axis = (directions * source.cam_to_world[..., None, :3, 2]).sum(dim=-1)  # cos to the optical axis
+    points = origins + directions * (z / along_axis)[..., None]
+    return colour, points.reshape(batch, -1, 3)
+
+
+def slot_guidance_loss(attention: Tensor, source: SourceViews, depth: Tensor, box: LocalityBox, position_weight: float) -> Tensor:
+    """attention: [B, K, V, h, w] slot attention's last-iteration weights (softmax over the K
+    slots, slot 0 the background); depth: [B, V, H, W]. Returns a scalar: background BCE plus
+    the object slots' colour-and-position distortion."""
+    batch, num_slots, views, height, width = attention.shape
+    colour, points = token_targets(source, depth, (height, width))
+    weights = attention.reshape(batch, num_slots, -1)  # [B, K, N]
+    real = source.view_mask[:, :, None].expand(-1, -1, height * width).reshape(batch, -1)
+    background = ~torch.isfinite(points).all(dim=-1) | box.outside(torch.nan_to_num(points, nan=0.0))
+    background_weight = weights[:, 0].clamp(_EPS, 1.0 - _EPS)
+    bce = F.binary_cross_entropy(background_weight, background.to(weights.dtype), reduction="none")
+    background_loss = (bce * real).sum() / real.sum().clamp(min=1)
+    objects = real & ~background
+    features = torch.cat([colour, position_weight * torch.nan_to_num(points, nan=0.0)], dim=-1)  # [B, N, 6]
+    return background_loss + _distortion(weights[:, 1:], features, objects)
+
+
+def _distortion(weights: Tensor, features: Tensor, mask: Tensor) -> Tensor:
+    """Soft k-means distortion of the masked tokens under the slots' (renormalised) weights.
+
+    weights [B, K, N]; features [B, N, C]; mask [B, N] bool. 0 when no token is masked in."""
+    share = weights / weights.sum(dim=1, keepdim=True).clamp(min=_EPS) * mask[:, None].to(weights.dtype)
+    centroids = share @ features / share.sum(dim=-1, keepdim=True).clamp(min=_EPS)  # [B, K, C]
+    squared = ((features[:, None] - centroids[:, :, None]) ** 2).sum(dim=-1)  # [B, K, N]
+    return (share * squared).sum() / mask.sum().clamp(min=1)
+
+
+def render_guidance_loss(
+    slot_probs: Tensor, attention: Tensor, rays_origins: Tensor, rays_directions: Tensor, target_depth: Tensor,
+    source: SourceViews, source_depth: Tensor, tolerance: float,
+) -> Tensor:
+    """Cross-entropy of the rendered slot probabilities against slot attention's (detached)
+    weights at each ray's true surface point, averaged over the source views that see it.
+
+    slot_probs [B, R, K]; attention [B, K, V, h, w]; rays_origins, rays_directions [B, R, 3];
+    target_depth [B, R] distance along the ray (NaN = none); source_depth [B, V, H, W] z-depth;
+    tolerance: model units a source view's depth may differ from the point's and still see it.
+    Rays without a surface, or seen by no source view, do not count.
+    """
+    points = rays_origins + torch.nan_to_num(target_depth, nan=0.0)[..., None] * rays_directions  # [B, R, 3]
+    weights, visible = sample_maps(points, source, attention.detach().transpose(1, 2))  # [B, V, R, K]
+    seen_depth, _ = sample_maps(points, source, torch.nan_to_num(source_depth, nan=-1.0)[:, :, None])
+    _, point_z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, R]
+    visible = visible & ((seen_depth[..., 0] - point_z).abs() < tolerance) & torch.isfinite(target_depth)[:, None]
+    share = visible.to(weights.dtype)[..., None]
+    count = share.sum(dim=1)  # [B, R, 1]
+    target = (share * weights).sum(dim=1) / count.clamp(min=1.0)
+    target = target / target.sum(dim=-1, keepdim=True).clamp(min=_EPS)
+    valid = count[..., 0] > 0
+    cross_entropy = -(target * torch.log(slot_probs.float().clamp(min=_EPS))).sum(dim=-1)
+    return (cross_entropy * valid).sum() / valid.sum().clamp(min=1)
+
