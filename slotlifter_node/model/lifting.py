@@ -18,14 +18,14 @@ def sample_views(points: Tensor, source: SourceViews, features: Tensor) -> tuple
     points [B, N, 3]; features [B, V, D_f, h, w]. Returns values [B, V, N, 3 + D_f] and
     visibility [B, V, N] bool (in front of the camera, inside the image, view not padded).
     """
-    rgb, visible = sample_maps(points, source, source.images)
-    feats, _ = sample_maps(points, source, features.to(rgb.dtype))
+    (rgb, feats), visible, _ = sample_maps(points, source, [source.images, features.to(source.images.dtype)])
     return torch.cat([rgb, feats], dim=-1), visible
 
 
-def sample_maps(points: Tensor, source: SourceViews, maps: Tensor) -> tuple[Tensor, Tensor]:
-    """Any per-view maps [B, V, C, h, w] (any resolution), bilinearly sampled at the projections
-    of points [B, N, 3]: values [B, V, N, C] and visibility [B, V, N] as in `sample_views`."""
+def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tuple[list[Tensor], Tensor, Tensor]:
+    """Per-view maps [B, V, C, h, w] (each at any resolution), bilinearly sampled at the
+    projections of points [B, N, 3], projecting only once: values [B, V, N, C] per map,
+    visibility [B, V, N] as in `sample_views`, and the points' z-depth [B, V, N] in each view."""
     height, width = source.image_size
     uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2], [B, V, N]
     visible = in_image(uv, z, height, width) & source.view_mask[..., None]
@@ -33,8 +33,8 @@ def sample_maps(points: Tensor, source: SourceViews, maps: Tensor) -> tuple[Tens
     # u = col + 0.5 maps to 2u/W - 1: the +0.5 convention of our cameras, for any map resolution.
     scale = torch.tensor([2.0 / width, 2.0 / height], device=uv.device, dtype=uv.dtype)
     grid = (uv * scale - 1.0).flatten(0, 1)[:, :, None, :]  # [B*V, N, 1, 2]
-    values = _bilinear(maps.flatten(0, 1).to(grid.dtype), grid)
-    return values.unflatten(0, (source.batch_size, source.num_views)), visible
+    values = [_bilinear(m.flatten(0, 1).to(grid.dtype), grid).unflatten(0, (source.batch_size, source.num_views)) for m in maps]
+    return values, visible, z
 
 
 def _bilinear(maps: Tensor, grid: Tensor) -> Tensor:

@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from slotlifter_node.geometry.rays import pixel_rays, project_points
+from slotlifter_node.geometry.rays import pixel_rays
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import LocalityBox, SourceViews
 
@@ -94,9 +94,8 @@ def render_guidance_loss(
     Rays without a surface, or seen by no source view, do not count.
     """
     points = rays_origins + torch.nan_to_num(target_depth, nan=0.0)[..., None] * rays_directions  # [B, R, 3]
-    weights, visible = sample_maps(points, source, attention.detach().transpose(1, 2))  # [B, V, R, K]
-    seen_depth, _ = sample_maps(points, source, torch.nan_to_num(source_depth, nan=-1.0)[:, :, None])
-    _, point_z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, R]
+    maps = [attention.detach().transpose(1, 2), torch.nan_to_num(source_depth, nan=-1.0)[:, :, None]]
+    (weights, seen_depth), visible, point_z = sample_maps(points, source, maps)  # [B, V, R, K], [B, V, R, 1], [B, V, R]
     visible = visible & ((seen_depth[..., 0] - point_z).abs() < tolerance) & torch.isfinite(target_depth)[:, None]
     share = visible.to(weights.dtype)[..., None]
     count = share.sum(dim=1)  # [B, R, 1]
