@@ -259,7 +259,8 @@ def test_killed_half_way_leaves_a_valid_bag_and_resume_finishes_it(kill_signal, 
     with BagReader(out, messages.typestore()) as result:
         assert result.message_counts()["/slotlifter/objects"] == sum(r.dropped is None for r in partial)
     if kill_signal == signal.SIGINT:
-        assert process.returncode == 130 and "INTERRUPTED" in output and f"processed: {len(partial)}" in output
+        assert process.returncode == 130, output
+        assert "INTERRUPTED" in output and f"processed: {len(partial)}" in output
     resumed = _replay_process(bag, out, checkpoint, "--resume")
     output = resumed.communicate(timeout=300)[0]
     assert resumed.returncode == 0, output
