@@ -32,6 +32,7 @@ from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.node.params import NodeParams
 from slotlifter_node.node.sync import ApproximateTimeSync, SyncConfig
+from slotlifter_node.stop_request import StopRequest
 from slotlifter_node.transport.bag import BagError, BagMessage, BagReader, ResultBagWriter, SegmentPolicy, TopicSummary
 
 STATUS_TOPIC = "/slotlifter/replay_status"
@@ -231,7 +232,12 @@ class ReplaySummary:
     pipeline_s: float
     waiting_s: float
     total_s: float
-    interrupted: bool = False
+    stop_signal: int | None = None
+    """The signal (SIGINT, SIGTERM) that stopped the replay early; None if it ran to the end."""
+
+    @property
+    def interrupted(self) -> bool:
+        return self.stop_signal is not None
 
     @property
     def found(self) -> int:
@@ -273,12 +279,10 @@ class ReplaySummary:
 
 def replay(options: ReplayOptions, perception) -> ReplaySummary:
     """Replay `options.bag` through `perception` (anything with `process(FrameSet) -> SceneObjects`)."""
-    with BagReader(options.bag, messages.typestore()) as bag:
-        run = _Run(options, perception, bag)
+    with BagReader(options.bag, messages.typestore()) as bag, StopRequest("finishing this frame set") as stop:
+        run = _Run(options, perception, bag, stop)
         try:
             run.execute()
-        except KeyboardInterrupt:
-            run.interrupted = True
         finally:
             run.writer.close()
         return run.summary()
@@ -297,8 +301,8 @@ class _Pending:
 class _Run:
     """The state of one replay: the bag, the synchroniser, the output, the account."""
 
-    def __init__(self, options: ReplayOptions, perception, bag: BagReader) -> None:
-        self.options, self.perception, self.bag = options, perception, bag
+    def __init__(self, options: ReplayOptions, perception, bag: BagReader, stop: StopRequest) -> None:
+        self.options, self.perception, self.bag, self.stop = options, perception, bag, stop
         self.params = options.params
         self.topic_of = {c.name: c for c in options.topics.cameras}
         self.types = bag.topic_types()
@@ -321,7 +325,6 @@ class _Run:
         self.already_done = 0
         self.pipeline_s = self.waiting_s = 0.0
         self.started = time.perf_counter()
-        self.interrupted = False
 
     # --- set-up ---
 
@@ -382,6 +385,8 @@ class _Run:
                 self._on_image_arrival(image_camera[message.topic], message)
                 progress.update(1)
                 progress.set_postfix(done=len(self.records) + self.already_done, refresh=False)
+                if self.stop.requested:
+                    return  # what still waits for its partners is the resumed run's to process
         for camera, image in sorted(self.waiting.items(), key=lambda item: item[1].log_time_ns):
             self._on_image(camera, image)
         self._flush_orphans(before_ns=None)
@@ -565,7 +570,7 @@ class _Run:
 
     def summary(self) -> ReplaySummary:
         return ReplaySummary(tuple(self.records), self.already_done, self.pipeline_s, self.waiting_s,
-                             time.perf_counter() - self.started, self.interrupted)
+                             time.perf_counter() - self.started, self.stop.signum)
 
 
 class _Unusable(Exception):

@@ -23,6 +23,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     parser.add_argument("--compile", action="store_true", help="torch.compile the training step")
     parser.add_argument("--workers", type=int, default=0, help="data-loading worker processes (default: %(default)s)")
+    parser.add_argument("--init-from", type=Path, help="start a new run from this checkpoint's weights (fresh optimiser and schedule)")
 
 
 def run(args) -> int:
@@ -38,6 +39,7 @@ def run(args) -> int:
         device=args.device,
         compile=args.compile,
         workers=args.workers,
+        init_from=args.init_from,
     )
     step = train(options)
     if os.environ.get("RANK", "0") == "0":  # under torchrun, say it once

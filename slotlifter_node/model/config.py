@@ -26,6 +26,10 @@ class EncoderConfig:
     """Channels of the three stride-2 basic-block stages (ResNet-34's layer1..layer3)."""
     stage_blocks: tuple[int, int, int] = (3, 4, 6)
     """Basic blocks per stage (ResNet-34's 3, 4, 6; its fourth stage is dropped)."""
+    input_skip: bool = False
+    """Add a 1x1 projection of the 9-channel input (average-pooled to the feature grid) to the
+    output. Instance norm removes each image's mean colour and its constant camera-centre channels,
+    so without it the slots cannot tell a lavender table from a green one (not in the paper)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "feature_dim", "stem_width")
@@ -93,6 +97,11 @@ class DecoderConfig:
     """Width of the colour MLP's hidden layers."""
     colour_layers: int = 4
     """Hidden layers of the colour MLP."""
+    lifted_colour: bool = False
+    """Also feed the colour MLP a projection of the point's lifted feature (the source views' RGB
+    and features there). The paper's colour comes from the slots alone, which renders a textured
+    table as its mean colour; this lets texture through. Density and the slot mapping - hence
+    the masks - still come from the slots only (not in the paper)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")

@@ -87,10 +87,16 @@ class PointDecoder(nn.Module):
             layers += [kaiming_linear(width, config.colour_hidden, "leaky_relu", _LEAKY_SLOPE), nn.LeakyReLU(_LEAKY_SLOPE)]
             width = config.colour_hidden
         self.colour_mlp = nn.Sequential(*layers, xavier_linear(width, 3))
+        self.lifted_to_colour = nn.Linear(point_dim, point_dim) if config.lifted_colour else None
+        if self.lifted_to_colour is not None:
+            # zero at init: colour starts from the slots alone, as in the paper
+            nn.init.zeros_(self.lifted_to_colour.weight)
+            nn.init.zeros_(self.lifted_to_colour.bias)
 
-    def forward(self, x: Tensor, embedding: Tensor, slots: Tensor, points_per_ray: int, outside_box: Tensor | None) -> PointDecoding:
-        """x, embedding [B, N, D] (point feature, E_p); slots [B, K+1, S] with the empty slot first;
-        outside_box [B, N] bool: points only the empty and background slots may take (None = off)."""
+    def forward(self, lifted: Tensor, embedding: Tensor, slots: Tensor, points_per_ray: int, outside_box: Tensor | None) -> PointDecoding:
+        """lifted, embedding [B, N, D] (lifted feature, E_p); slots [B, K+1, S] with the empty slot
+        first; outside_box [B, N] bool: points only the empty and background slots may take (None = off)."""
+        x = lifted + embedding
         for block in self.blocks:
             x = block(x, slots, points_per_ray)
         x = self.final_norm(x)
@@ -101,6 +107,8 @@ class PointDecoder(nn.Module):
         slot_weights = torch.softmax(masked, dim=-1)
         density = self.log_density_scale.exp() * (slot_weights[..., 1:] * F.relu(logits[..., 1:])).sum(dim=-1)
         features = self.slot_to_point(slot_weights @ slots) + embedding
+        if self.lifted_to_colour is not None:
+            features = features + self.lifted_to_colour(lifted)
         colour = torch.tanh(self.colour_mlp(features)) / 2 + 0.5
         return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
 

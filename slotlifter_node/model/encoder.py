@@ -95,9 +95,17 @@ class ResUNetEncoder(nn.Module):
         self.up3 = UpStep(width3, width2, width2)  # back to 1/8
         self.up2 = UpStep(width2, width1, width1)  # back to 1/4
         self.out_conv = nn.Conv2d(width1, config.feature_dim, 1)
+        self.input_skip = nn.Conv2d(INPUT_CHANNELS, config.feature_dim, 1) if config.input_skip else None
+        if self.input_skip is not None:
+            # zero at init: the network starts as the paper's and learns how much of the input to let by
+            nn.init.zeros_(self.input_skip.weight)
+            nn.init.zeros_(self.input_skip.bias)
 
     def forward(self, x: Tensor) -> Tensor:
         skip1 = self.stage1(self.stem(x))
         skip2 = self.stage2(skip1)
         deepest = self.stage3(skip2)
-        return self.out_conv(self.up2(self.up3(deepest, skip2), skip1))
+        features = self.out_conv(self.up2(self.up3(deepest, skip2), skip1))
+        if self.input_skip is None:
+            return features
+        return features + self.input_skip(F.adaptive_avg_pool2d(x, features.shape[-2:]))

@@ -125,7 +125,7 @@ class SlotLifter(nn.Module):
         lifted = self.lifting(flat_points, encoding.source, encoding.features, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
-        decoded = decoder(lifted + embedding, embedding, encoding.slots, points_per_ray, outside)
+        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside)
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         output = composite(

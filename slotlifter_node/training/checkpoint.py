@@ -122,6 +122,25 @@ def load_checkpoint(
     return model, preset, TrainingState(step=int(content["step"]), optimizer=content["optimizer"], rng=content["rng"])
 
 
+def load_weights_into(model: SlotLifter, path: str | Path) -> list[str]:
+    """Warm start: copy a checkpoint's weights into a model whose architecture may have grown
+    (e.g. a new encoder branch). Returns the names of the parameters it had no weights for,
+    which keep their initial values. A weight of another shape, or one the model has no place
+    for, fails naming it: that is another architecture, not a grown one."""
+    path = Path(path)
+    weights = _read(path, "cpu")["model"]
+    own = model.state_dict()
+    unknown = sorted(set(weights) - set(own))
+    misshaped = sorted(name for name in set(weights) & set(own) if weights[name].shape != own[name].shape)
+    if unknown or misshaped:
+        listed = [f"{name} (no such parameter)" for name in unknown] + [
+            f"{name} (checkpoint {tuple(weights[name].shape)}, model {tuple(own[name].shape)})" for name in misshaped
+        ]
+        raise CheckpointError(f"{path}: weights do not fit this model: {'; '.join(listed[:8])}")
+    model.load_state_dict({name: value.to(own[name].dtype) for name, value in weights.items()}, strict=False)
+    return sorted(set(own) - set(weights))
+
+
 def export_half(source: str | Path, destination: str | Path) -> Path:
     """A float16, optimiser-free copy of a checkpoint for shipping (about a quarter the size)."""
     model, preset, state = load_checkpoint(source)

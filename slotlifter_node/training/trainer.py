@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import contextlib
 import re
-import signal
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from slotlifter_node.config import Preset, TrainConfig
 from slotlifter_node.data.datasets import Batch, SceneRayDataset, make_collate, open_scenes
 from slotlifter_node.model.presets import load_preset, preset_to_dict
 from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.stop_request import StopRequest
 from slotlifter_node.training import checkpoint as ckpt
 from slotlifter_node.training.distributed import (
     DistributedContext,
@@ -62,6 +62,8 @@ class TrainOptions:
     compile: bool = False
     workers: int = 0
     """DataLoader worker processes (0 = load in the training process)."""
+    init_from: Path | None = None
+    """A checkpoint whose weights start a new run (fresh optimiser and schedule)."""
 
 
 def train(options: TrainOptions) -> int:
@@ -82,7 +84,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
     loader = _train_loader(options.data, preset, context, step, options.workers)
     render_step = _wrap(model, context, options.compile)
     monitor = _monitor(options, preset, context, step)
-    with _StopRequest() as stop:
+    with StopRequest("saving a checkpoint after this step") as stop:
         for batch in loader:
             schedule = schedule_at(step, train_cfg)
             set_learning_rate(optimizer, schedule.lr)
@@ -207,6 +209,8 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
     """A fresh model, or the one of the run's latest checkpoint with its optimiser, step and
     RNG states when resuming. A run folder is never silently overwritten."""
     latest = latest_checkpoint(options.out)
+    if options.init_from is not None and latest is not None:
+        raise ValueError(f"--init-from starts a new run, but {options.out} already holds checkpoints; resume it without --init-from")
     if latest is not None and not options.resume:
         raise FileExistsError(f"{options.out} already holds checkpoints (latest {latest.name}); pass --resume to continue it or choose another --out")
     if options.resume and latest is None:
@@ -214,6 +218,10 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
     torch.manual_seed(preset.train.seed)
     if latest is None:
         model, state = SlotLifter(preset.model), None
+        if options.init_from is not None:
+            fresh = ckpt.load_weights_into(model, options.init_from)
+            if context.is_main:
+                print(f"weights from {options.init_from}; {len(fresh)} tensors had none and start fresh: {', '.join(fresh) or '-'}")
     else:
         model, _, state = ckpt.load_checkpoint(latest, map_location="cpu", expected=preset)
     model.to(context.device).train()
@@ -284,7 +292,7 @@ def _monitor(options: TrainOptions, preset: Preset, context: DistributedContext,
     return RunMonitor(options.out, step, preset.train.max_steps, val_data, preset.train.val_scenes, preset.train.log_every)
 
 
-# ---------------------------------------------------------------- checkpoints and signals
+# ---------------------------------------------------------------- checkpoints
 
 _STEP_FILE = re.compile(r"step_(\d+)\.pt$")
 
@@ -317,23 +325,3 @@ def _keep_best(summary, run_dir: Path, model, preset: Preset, step: int) -> None
     if summary.fg_ari > previous:
         ckpt.save_checkpoint(best_path, model, preset, step=step)
         record.write_text(yaml.safe_dump({"step": step, "fg_ari": float(summary.fg_ari)}))
-
-
-class _StopRequest:
-    """SIGINT/SIGTERM ask the loop to checkpoint and stop after the current step; a second
-    SIGINT interrupts at once."""
-
-    def __enter__(self) -> "_StopRequest":
-        self.requested = False
-        self.previous = {signum: signal.signal(signum, self._handle) for signum in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.requested = True
-        print(f"\n{signal.Signals(signum).name}: saving a checkpoint after this step, then stopping")

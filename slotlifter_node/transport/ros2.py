@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import faulthandler
 import importlib
+import signal
 import sys
 from typing import Any, Callable
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -192,8 +194,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"slotlifter_node: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = MultiThreadedExecutor()
+    # Every callback here only decodes and queues (inference has its own thread), so one thread
+    # is enough; rclpy's MultiThreadedExecutor has known shutdown races (ros2/rclpy#1724).
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
+    # `kill -USR1` prints every thread's stack: how to see where a node that will not stop is stuck
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     status = 0
     if args.autostart:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
@@ -207,6 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         node._stop_runner()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -246,7 +246,7 @@ def _wait_for_first_segment(process: subprocess.Popen, out: Path, timeout_s: flo
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kill_signal", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("kill_signal", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_killed_half_way_leaves_a_valid_bag_and_resume_finishes_it(kill_signal, checkpoint, workdir):
     bag = _record(workdir, f"input_long_{kill_signal.name}", frame_sets=10)
     out = workdir / f"out_killed_{kill_signal.name}"
@@ -258,8 +258,8 @@ def test_killed_half_way_leaves_a_valid_bag_and_resume_finishes_it(kill_signal, 
     assert 1 <= len(partial) < 10, output
     with BagReader(out, messages.typestore()) as result:
         assert result.message_counts()["/slotlifter/objects"] == sum(r.dropped is None for r in partial)
-    if kill_signal == signal.SIGINT:
-        assert process.returncode == 130, output
+    if kill_signal != signal.SIGKILL:  # a graceful stop: the frame set in progress is finished
+        assert process.returncode == 128 + kill_signal, output
         assert "INTERRUPTED" in output and f"processed: {len(partial)}" in output
     resumed = _replay_process(bag, out, checkpoint, "--resume")
     output = resumed.communicate(timeout=300)[0]

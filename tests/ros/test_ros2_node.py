@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import signal
 import subprocess
 import sys
 import threading
@@ -48,6 +49,19 @@ def params_file(path: Path, **overrides) -> Path:
     lines = ["/**:", "  ros__parameters:"] + [f"    {key}: {json.dumps(value)}" for key, value in overrides.items()]
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def stop_node(node: subprocess.Popen, timeout_s: float) -> str:
+    """SIGTERM and the node's output; a node that does not stop fails the test with its threads' stacks."""
+    node.terminate()
+    try:
+        return node.communicate(timeout=timeout_s)[0]
+    except subprocess.TimeoutExpired:
+        node.send_signal(signal.SIGUSR1)  # the node's faulthandler prints every thread's stack
+        time.sleep(2.0)
+        node.kill()
+        output = node.communicate()[0]
+        pytest.fail(f"the node did not exit within {timeout_s:.0f} s of SIGTERM; its output and stacks:\n{output[-6000:]}")
 
 
 def start_node(env, params: Path, *extra: str) -> subprocess.Popen:
@@ -116,9 +130,10 @@ def run(ros_env, tmp_path_factory):
             time.sleep(0.2)
         time.sleep(0.5)
     finally:
-        node.terminate()
-        node_output = node.communicate(timeout=60)[0]
-        listener.close()
+        try:
+            node_output = stop_node(node, 60)
+        finally:
+            listener.close()
     return published, listener.inbox, listener.last_diagnostics(), node_output
 
 

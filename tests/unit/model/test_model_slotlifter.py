@@ -42,6 +42,34 @@ def test_shapes_of_every_stage():
     assert ((out.rgb >= 0) & (out.rgb <= 1)).all() and ((out.opacity >= 0) & (out.opacity <= 1 + 1e-6)).all()
 
 
+def test_the_options_beyond_the_paper_start_as_the_papers_model():
+    plain, grown = _model(), _model(seed=1, beyond_paper=True)
+    assert set(grown.load_state_dict(plain.state_dict(), strict=False).missing_keys) == {
+        "encoder.input_skip.weight", "encoder.input_skip.bias", "decoder.lifted_to_colour.weight", "decoder.lifted_to_colour.bias"}
+    source = random_source(batch=1, views=2)
+    rays = rays_of_view(source, view=0).slice(0, 40)
+    a, b = plain.render_rays(plain.encode_scene(source), rays), grown.render_rays(grown.encode_scene(source), rays)
+    torch.testing.assert_close(a.rgb, b.rgb)
+    torch.testing.assert_close(a.slot_probs, b.slot_probs)
+
+
+def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_through():
+    torch.manual_seed(0)
+    plain = ResUNetEncoder(tiny_config().encoder).eval()
+    skipped = ResUNetEncoder(dataclasses.replace(tiny_config().encoder, input_skip=True)).eval()
+    skipped.load_state_dict(plain.state_dict(), strict=False)
+    pixels = torch.rand(2, 9, 32, 32) * 0.2 + 0.3
+    brighter = pixels.clone()
+    brighter[:, :3] += 0.3  # the same scene on a lighter table
+    torch.testing.assert_close(skipped(pixels), plain(pixels))  # zero-initialised: the paper's network
+    with torch.no_grad():
+        skipped.input_skip.weight.normal_()
+        through_skip = (skipped(brighter) - plain(brighter)) - (skipped(pixels) - plain(pixels))
+    # a uniform colour change reaches every feature through the skip, whatever instance norm does to it
+    expected = skipped.input_skip.weight[:, :3, 0, 0].sum(dim=1) * 0.3
+    torch.testing.assert_close(through_skip, expected[None, :, None, None].expand_as(through_skip), atol=1e-5, rtol=1e-4)
+
+
 def test_coarse_to_fine_returns_both_passes_and_chunks_agree():
     model = _model(num_fine_points=6)
     source = random_source(batch=1, views=2)
@@ -69,9 +97,10 @@ def test_permuting_slots_permutes_instance_maps_only():
         torch.testing.assert_close(getattr(out_permuted, name), getattr(out, name))
 
 
-def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step():
+@pytest.mark.parametrize("beyond_paper", [False, True])
+def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper):
     # slot drop-path off: with 2 scenes it would drop the slot MLP of both 4 % of the time
-    model = _model(num_fine_points=4, slot_drop_path=0.0).train()
+    model = _model(num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper).train()
     source = random_source(batch=2, views=2)
     rays = rays_of_view(source, view=0, near=0.5, far=4.5).slice(300, 500)
     optimiser = Lion(model.parameters(), lr=1e-4)
@@ -96,10 +125,10 @@ def test_locality_sends_outside_points_to_empty_or_background_slot():
     points = torch.cat([torch.rand(1, 64, 3) * 1.8 - 0.9, torch.rand(1, 64, 3) + 1.01], dim=1)  # inside, then outside box 1
     directions = torch.nn.functional.normalize(torch.randn(1, 128, 3), dim=-1)
     embedding = model.embedding(points, directions)
-    x = model.lifting(points, encoding.source, encoding.features) + embedding
+    lifted = model.lifting(points, encoding.source, encoding.features)
     outside = (points.abs() > 1.0).any(dim=-1)
     # points_per_ray 1: each point its own ray, so the along-ray layers see no mixing
-    decoded = model.decoder(x, embedding, encoding.slots, 1, outside)
+    decoded = model.decoder(lifted, embedding, encoding.slots, 1, outside)
     assert torch.equal(decoded.slot_weights[0, 64:, 2:], torch.zeros(64, 3))
     assert (decoded.slot_weights[0, :64, 2:].sum(dim=-1) > 0).all()
     # rendered: rays that stay outside the box have only the background among the K slots

@@ -12,6 +12,7 @@ from slotlifter_node.training.checkpoint import (
     capture_rng_state,
     export_half,
     load_checkpoint,
+    load_weights_into,
     restore_rng_state,
     save_checkpoint,
 )
@@ -100,3 +101,14 @@ def test_config_not_matching_the_requested_preset_fails_naming_the_field(tmp_pat
         load_checkpoint(path, expected=other)
     # schedule differences are not a model mismatch
     load_checkpoint(path, expected=dataclasses.replace(preset, train=dataclasses.replace(preset.train, lr=1.0)))
+
+
+def test_weights_go_into_a_grown_model_but_not_into_another_one(tmp_path, preset):
+    torch.manual_seed(0)
+    path = save_checkpoint(tmp_path / "c.pt", SlotLifter(preset.model), preset, step=0)
+    grown = SlotLifter(dataclasses.replace(preset.model, encoder=dataclasses.replace(preset.model.encoder, input_skip=True)))
+    assert load_weights_into(grown, path) == ["encoder.input_skip.bias", "encoder.input_skip.weight"]
+    torch.testing.assert_close(grown.empty_slot, torch.load(path, weights_only=True)["model"]["empty_slot"])
+    wider = load_preset("tabletop-small", {**TINY, "model": {**TINY["model"], "slot_attention": {"num_slots": 4, "slot_dim": 24}}})
+    with pytest.raises(CheckpointError, match=r"empty_slot \(checkpoint \(1, 1, 16\), model \(1, 1, 24\)\)"):
+        load_weights_into(SlotLifter(wider.model), path)

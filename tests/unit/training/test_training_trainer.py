@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -85,6 +86,21 @@ def test_run_folder_is_never_overwritten_and_resume_needs_a_checkpoint(straight_
         train(_options(data_dir, overrides, straight_run, steps=30))
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(_options(data_dir, overrides, tmp_path / "empty", resume=True))
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_init_from_warm_starts_a_grown_model_and_only_a_new_run(straight_run, data_dir, tmp_path):
+    grown = tmp_path / "grown.yaml"
+    grown.write_text(yaml.safe_dump({**TINY, "model": {**TINY["model"], "encoder": {**TINY["model"]["encoder"], "input_skip": True}}}))
+    start = straight_run / "checkpoints" / "step_0000020.pt"
+    out = tmp_path / "warm"
+    options = TrainOptions(preset="tabletop-small", data=data_dir, out=out, config=grown, steps=1, init_from=start)
+    assert train(options) == 1
+    before, after = _weights(start), _weights(latest_checkpoint(out))
+    assert all(torch.equal(before[name], after[name]) for name in before)  # step 0's learning rate is 0: every weight as loaded
+    assert set(after) - set(before) == {"encoder.input_skip.weight", "encoder.input_skip.bias"}
+    with pytest.raises(ValueError, match="--init-from starts a new run"):
+        train(replace(options, steps=5))
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
