@@ -84,6 +84,9 @@ class TrainConfig:
     """How much 3D position (model units) counts against colour ([0, 1]) in that partition."""
     slot_guidance_render_weight: float = 0.0
     """Weight of the rendering part of slot guidance (rendered slots follow slot attention's)."""
+    slot_guidance_slot_cost: float = 0.0
+    """Price of each object slot a scene uses in that partition (k-means alone always gains by
+    splitting an object over the spare slots)."""
     slot_guidance_steps: int = 250_000
     """The slot-guidance loss is on for the first this many steps."""
     ray_views: Literal["all", "source", "novel"] = "all"
@@ -108,7 +111,7 @@ class TrainConfig:
         )
         for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
-                     "slot_guidance_steps"):
+                     "slot_guidance_slot_cost", "slot_guidance_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start"):

@@ -54,10 +54,12 @@ def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int
     return colour, points.reshape(batch, -1, 3)
 
 
-def slot_guidance_loss(attention: Tensor, source: SourceViews, depth: Tensor, box: LocalityBox, position_weight: float) -> Tensor:
+def slot_guidance_loss(
+    attention: Tensor, source: SourceViews, depth: Tensor, box: LocalityBox, position_weight: float, slot_cost: float = 0.0
+) -> Tensor:
     """attention: [B, K, V, h, w] slot attention's last-iteration weights (softmax over the K
     slots, slot 0 the background); depth: [B, V, H, W]. Returns a scalar: background BCE plus
-    the object slots' colour-and-position distortion."""
+    the object slots' colour-and-position distortion plus `slot_cost` times their usage."""
     batch, num_slots, views, height, width = attention.shape
     colour, points = token_targets(source, depth, (height, width))
     weights = attention.reshape(batch, num_slots, -1)  # [B, K, N]
@@ -68,14 +70,35 @@ def slot_guidance_loss(attention: Tensor, source: SourceViews, depth: Tensor, bo
     background_loss = (bce * real).sum() / real.sum().clamp(min=1)
     objects = real & ~background
     features = torch.cat([colour, position_weight * torch.nan_to_num(points, nan=0.0)], dim=-1)  # [B, N, 6]
-    return background_loss + _distortion(weights[:, 1:], features, objects)
+    share = _object_share(weights[:, 1:], objects)
+    loss = background_loss + _distortion(share, features, objects)
+    return loss if slot_cost == 0 else loss + slot_cost * slot_usage(share, objects)
 
 
-def _distortion(weights: Tensor, features: Tensor, mask: Tensor) -> Tensor:
-    """Soft k-means distortion of the masked tokens under the slots' (renormalised) weights.
+def _object_share(weights: Tensor, mask: Tensor) -> Tensor:
+    """weights [B, K, N] renormalised over the K slots, zero on tokens outside mask [B, N]."""
+    return weights / weights.sum(dim=1, keepdim=True).clamp(min=_EPS) * mask[:, None].to(weights.dtype)
 
-    weights [B, K, N]; features [B, N, C]; mask [B, N] bool. 0 when no token is masked in."""
-    share = weights / weights.sum(dim=1, keepdim=True).clamp(min=_EPS) * mask[:, None].to(weights.dtype)
+
+def slot_usage(share: Tensor, mask: Tensor) -> Tensor:
+    """How many slots a scene's object tokens are spread over, as a soft count: the sum over
+    slots of sqrt(mass share), averaged over the scenes that have object tokens. 1 for one slot,
+    sqrt(n) for n equal ones; concave, so halving an object costs more than it did whole, and
+    two objects merged into one slot save the same - k-means distortion sets the balance.
+
+    share [B, K, N] (see `_object_share`); mask [B, N] bool."""
+    tokens = mask.sum(dim=-1)  # [B]
+    mass = share.sum(dim=-1) / tokens.clamp(min=1)[:, None]  # [B, K], sums to 1 per scene
+    has_objects = tokens > 0
+    # the small offset keeps sqrt's gradient finite at an empty slot
+    usage = ((mass + 1e-4).sqrt() - 1e-2).sum(dim=-1)
+    return (usage * has_objects).sum() / has_objects.sum().clamp(min=1)
+
+
+def _distortion(share: Tensor, features: Tensor, mask: Tensor) -> Tensor:
+    """Soft k-means distortion of the masked tokens under the slots' shares (`_object_share`).
+
+    share [B, K, N]; features [B, N, C]; mask [B, N] bool. 0 when no token is masked in."""
     centroids = share @ features / share.sum(dim=-1, keepdim=True).clamp(min=_EPS)  # [B, K, C]
     squared = ((features[:, None] - centroids[:, :, None]) ** 2).sum(dim=-1)  # [B, K, N]
     return (share * squared).sum() / mask.sum().clamp(min=1)

@@ -144,7 +144,9 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
     loss = torch.zeros((), device=attention.device)
     if train.slot_guidance_weight > 0:
         box = LocalityBox(train.background_box, train.background_floor)
-        partition = slot_guidance_loss(attention.float(), batch.source, batch.source_depth, box, train.slot_guidance_position_weight)
+        partition = slot_guidance_loss(
+            attention.float(), batch.source, batch.source_depth, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
+        )
         loss = loss + train.slot_guidance_weight * partition
     if train.slot_guidance_render_weight > 0:
         rays = batch.rays

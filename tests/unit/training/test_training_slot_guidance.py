@@ -2,7 +2,7 @@
 
 import torch
 
-from slotlifter_node.training.slot_guidance import render_guidance_loss, slot_guidance_loss, token_targets
+from slotlifter_node.training.slot_guidance import render_guidance_loss, slot_guidance_loss, slot_usage, token_targets
 from slotlifter_node.types import LocalityBox, SourceViews
 
 SIZE = 16
@@ -51,6 +51,30 @@ def test_colour_split_partition_beats_a_mixed_one_inside_the_box():
     mixed[:, 1:] = 0.5
     assert slot_guidance_loss(split, source, depth, box, 0.0) < 1e-3
     assert slot_guidance_loss(mixed, source, depth, box, 0.0) > 0.4
+
+
+def test_slot_usage_counts_slots_softly():
+    mask = torch.ones(1, 4, dtype=torch.bool)
+    one = torch.tensor([[[1.0, 1, 1, 1], [0, 0, 0, 0], [0, 0, 0, 0]]])
+    halves = torch.tensor([[[1.0, 1, 0, 0], [0, 0, 1, 1], [0, 0, 0, 0]]])
+    thirds = torch.full((1, 3, 4), 1 / 3)
+    torch.testing.assert_close(slot_usage(one, mask), torch.tensor(1.0), atol=0.03, rtol=0)
+    torch.testing.assert_close(slot_usage(halves, mask), torch.tensor(2**0.5), atol=0.03, rtol=0)
+    torch.testing.assert_close(slot_usage(thirds, mask), torch.tensor(3**0.5), atol=0.03, rtol=0)
+
+
+def test_a_slot_cost_keeps_one_plain_wall_in_one_slot():
+    # one blue wall: k-means alone gains by cutting it in two along x; the slot cost says no
+    source, depth = _one_view(2.0)
+    source = SourceViews(torch.zeros_like(source.images), source.intrinsics, source.cam_to_world, source.view_mask)
+    box = LocalityBox(5.0)
+    whole = torch.zeros(1, 3, 1, 4, 4)
+    whole[:, 1] = 1.0
+    cut = torch.zeros(1, 3, 1, 4, 4)
+    cut[:, 1, ..., :2] = 1.0
+    cut[:, 2, ..., 2:] = 1.0
+    assert slot_guidance_loss(cut, source, depth, box, 1.0) < slot_guidance_loss(whole, source, depth, box, 1.0)
+    assert slot_guidance_loss(cut, source, depth, box, 1.0, 3.0) > slot_guidance_loss(whole, source, depth, box, 1.0, 3.0)
 
 
 def test_gradient_reaches_the_attention():

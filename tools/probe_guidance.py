@@ -1,0 +1,121 @@
+"""Does slot guidance prefer the true object partition? And does the background slot see the table?
+
+    python tools/probe_guidance.py slot-cost --data data/tabletop-64 --scenes 25
+    python tools/probe_guidance.py background --checkpoint models/slotlifter-tabletop.pt --data data/tabletop-64
+
+slot-cost: scores the ground-truth token partition of val scenes with the guidance loss
+(`training.slot_guidance`) against the same partition with its largest object cut in two, and
+with two objects merged, for several `slot_guidance_slot_cost` values; prints how often the truth wins.
+
+background: for test scenes, the mean ground-truth colour of background pixels in a novel view
+beside the rendered one, and how much the background slot differs between scenes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from slotlifter_node.model.presets import load_preset
+from slotlifter_node.training import checkpoint as ckpt
+from slotlifter_node.training.slot_guidance import slot_guidance_loss
+from slotlifter_node.training.trainer import _dataset
+from slotlifter_node.types import LocalityBox
+
+COSTS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.8, 1.2)
+
+
+def _token_labels(scene, token_size: int) -> torch.Tensor:
+    """[V, h, w] object index per token (0 = background, 1.. = objects), nearest-sampled."""
+    views = [view for view in scene.views if view.role == "source"]
+    instance = torch.stack([view.target.instance.reshape(view.height, view.width) for view in views]).float()
+    instance = F.interpolate(instance[:, None], size=(token_size, token_size), mode="nearest")[:, 0].long()
+    labels = torch.zeros_like(instance)
+    for index, object_id in enumerate(i for i in instance.unique().tolist() if i != 0):
+        labels[instance == object_id] = index + 1
+    return labels
+
+
+def _cut_largest(labels: torch.Tensor) -> torch.Tensor:
+    """The largest object cut in two across its longer image extent, the far half a new slot."""
+    largest = max(range(1, int(labels.max()) + 1), key=lambda j: int((labels == j).sum()))
+    view, row, col = torch.nonzero(labels == largest, as_tuple=True)
+    along = col if (col.max() - col.min()) >= (row.max() - row.min()) else row
+    far = along > along.float().median()
+    cut = labels.clone()
+    cut[view[far], row[far], col[far]] = int(labels.max()) + 1
+    return cut
+
+
+def probe_slot_cost(data: Path, scenes: int) -> None:
+    preset = load_preset("tabletop-small")
+    train, num_slots = preset.train, preset.model.slot_attention.num_slots
+    token_size = preset.data.image_size[0] // 4
+    dataset = _dataset(data, "val", preset)
+    box = LocalityBox(train.background_box, train.background_floor)
+    beats_cut, beats_merge, cut_scenes, merge_scenes = np.zeros(len(COSTS)), np.zeros(len(COSTS)), 0, 0
+    for index in range(scenes):
+        scene = dataset.full_scene(index)
+        labels = _token_labels(scene, token_size)
+        objects = int(labels.max())
+        if not 0 < objects < num_slots:
+            continue
+
+        def loss(partition: torch.Tensor, cost: float) -> float:
+            attention = F.one_hot(partition, num_slots).permute(3, 0, 1, 2)[None].float()  # [1, K, V, h, w]
+            source = scene.source.batched()
+            return slot_guidance_loss(attention, source, scene.source.depth[None], box, train.slot_guidance_position_weight, cost).item()
+
+        truth = [loss(labels, cost) for cost in COSTS]
+        if objects < num_slots - 1:
+            cut = _cut_largest(labels)
+            beats_cut += [t < loss(cut, cost) for t, cost in zip(truth, COSTS)]
+            cut_scenes += 1
+        if objects >= 2:
+            merged = torch.where(labels == 2, 1, labels)
+            beats_merge += [t < loss(merged, cost) for t, cost in zip(truth, COSTS)]
+            merge_scenes += 1
+    print("slot cost:                    ", "  ".join(f"{c:4.1f}" for c in COSTS))
+    print(f"truth beats a cut ({cut_scenes} scenes): ", "  ".join(f"{v:4.2f}" for v in beats_cut / max(cut_scenes, 1)))
+    print(f"truth beats a merge ({merge_scenes} scenes):", "  ".join(f"{v:4.2f}" for v in beats_merge / max(merge_scenes, 1)))
+
+
+@torch.no_grad()
+def probe_background(checkpoint: Path, data: Path, scenes: int) -> None:
+    model, preset, _ = ckpt.load_checkpoint(checkpoint)
+    model.eval()
+    dataset = _dataset(data, "test", preset)
+    background_slots = []
+    for index in range(scenes):
+        scene = dataset.full_scene(index)
+        encoding = model.encode_scene(scene.source.batched())
+        background_slots.append(encoding.slots[0, 1])
+        view = next(view for view in scene.views if view.role == "novel")
+        rendered = model.render_rays(encoding, view.target.rays(dataset.near, dataset.far)).rgb[0]
+        background = view.target.instance.reshape(-1) == 0
+        truth = view.target.rgb.reshape(-1, 3)[background].mean(dim=0)
+        print(f"scene {scene.scene_id}: background colour, true {np.round(truth.numpy(), 2)}, rendered {np.round(rendered[background].mean(dim=0).numpy(), 2)}")
+    slots = torch.stack(background_slots)
+    print(f"background slot: spread between scenes / its norm = {(slots.std(dim=0).norm() / slots.norm(dim=1).mean()).item():.3f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("probe", choices=["slot-cost", "background"])
+    parser.add_argument("--data", type=Path, default=Path("data/tabletop-64"))
+    parser.add_argument("--checkpoint", type=Path, default=Path("models/slotlifter-tabletop.pt"))
+    parser.add_argument("--scenes", type=int, default=None, help="scenes to probe (default: 25 val for slot-cost, 6 test for background)")
+    args = parser.parse_args()
+    torch.set_flush_denormal(True)
+    if args.probe == "slot-cost":
+        probe_slot_cost(args.data, args.scenes or 25)
+    else:
+        probe_background(args.checkpoint, args.data, args.scenes or 6)
+
+
+if __name__ == "__main__":
+    main()
