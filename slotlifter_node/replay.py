@@ -240,6 +240,11 @@ class ReplaySummary:
         return self.stop_signal is not None
 
     @property
+    def exit_code(self) -> int:
+        """The shell's convention: 128 + the signal that stopped the replay, 0 if it ran to the end."""
+        return 0 if self.stop_signal is None else 128 + self.stop_signal
+
+    @property
     def found(self) -> int:
         return len(self.records) + self.already_done
 

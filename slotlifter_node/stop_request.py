@@ -22,11 +22,6 @@ class StopRequest:
     def requested(self) -> bool:
         return self.signum is not None
 
-    @property
-    def exit_code(self) -> int:
-        """The shell's convention for a process ended by a signal: 128 + its number (0 if none)."""
-        return 0 if self.signum is None else 128 + self.signum
-
     def __enter__(self) -> "StopRequest":
         # Python delivers signals to the main thread only; elsewhere the loop just runs to its end
         on_main = threading.current_thread() is threading.main_thread()

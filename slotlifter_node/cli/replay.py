@@ -48,7 +48,7 @@ def _run(args) -> int:
         return 2
     print(summary.format())
     print(f"results: {options.out}")
-    return 128 + summary.stop_signal if summary.interrupted else 0
+    return summary.exit_code
 
 
 class _UsageError(ValueError):

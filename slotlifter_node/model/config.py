@@ -29,7 +29,7 @@ class EncoderConfig:
     input_skip: bool = False
     """Add a 1x1 projection of the 9-channel input (average-pooled to the feature grid) to the
     output. Instance norm removes each image's mean colour and its constant camera-centre channels,
-    so without it the slots cannot tell a lavender table from a green one (not in the paper)."""
+    so the background slot comes out the same whatever the table's colour (not in the paper)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "feature_dim", "stem_width")
@@ -99,9 +99,9 @@ class DecoderConfig:
     """Hidden layers of the colour MLP."""
     lifted_colour: bool = False
     """Also feed the colour MLP a projection of the point's lifted feature (the source views' RGB
-    and features there). The paper's colour comes from the slots alone, which renders a textured
-    table as its mean colour; this lets texture through. Density and the slot mapping - hence
-    the masks - still come from the slots only (not in the paper)."""
+    and features there). The paper's colour comes from the slots alone, which cannot render
+    texture; this lets it through (+4 dB PSNR on tabletop) but weakens the point-slot mapping
+    that the masks come from (NV-FG-ARI 0.62 -> 0.45, models/slotlifter-tabletop.md). Not in the paper."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")

@@ -10,12 +10,12 @@ from slotlifter_node.stop_request import StopRequest
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_is_a_request_with_the_shells_exit_code(signum):
+def test_a_signal_becomes_a_request_and_the_handler_is_restored(signum):
     before = signal.getsignal(signum)
     with StopRequest("finishing this item") as stop:
-        assert not stop.requested and stop.exit_code == 0
+        assert not stop.requested
         os.kill(os.getpid(), signum)  # handled on the main thread before kill returns to Python code
-        assert stop.requested and stop.exit_code == 128 + signum
+        assert stop.requested and stop.signum == signum
     assert signal.getsignal(signum) is before  # the caller's handler is back
 
 
