@@ -61,7 +61,7 @@ class PerceptionConfig:
     """Render in two passes: a coarse pass finds the surfaces and the table, then few samples per
     ray near the surfaces (and, with `background_skip`, only where an object may be); None = one
     pass, every pixel, all the model's samples. Off by default: with the shipped model it is 6x
-    faster at 64x64 (1.3 s against 8.4 s) but fewer objects reach F >= 0.75 (17 % against 38 %,
+    faster at 64x64 (1.65 s against 9.85 s) but fewer objects reach F >= 0.75 (21 % against 38 %,
     benchmarks/results/perception_quality.md)."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
