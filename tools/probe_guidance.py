@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.training import checkpoint as ckpt
 from slotlifter_node.training.slot_guidance import slot_guidance_loss
-from slotlifter_node.training.trainer import _dataset
+from slotlifter_node.training.trainer import split_dataset
 from slotlifter_node.types import LocalityBox
 
 COSTS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.8, 1.2)
@@ -55,7 +55,7 @@ def probe_slot_cost(data: Path, scenes: int) -> None:
     preset = load_preset("tabletop-small")
     train, num_slots = preset.train, preset.model.slot_attention.num_slots
     token_size = preset.data.image_size[0] // 4
-    dataset = _dataset(data, "val", preset)
+    dataset = split_dataset(data, "val", preset)
     box = LocalityBox(train.background_box, train.background_floor)
     beats_cut, beats_merge, cut_scenes, merge_scenes = np.zeros(len(COSTS)), np.zeros(len(COSTS)), 0, 0
     for index in range(scenes):
@@ -88,7 +88,7 @@ def probe_slot_cost(data: Path, scenes: int) -> None:
 def probe_background(checkpoint: Path, data: Path, scenes: int) -> None:
     model, preset, _ = ckpt.load_checkpoint(checkpoint)
     model.eval()
-    dataset = _dataset(data, "test", preset)
+    dataset = split_dataset(data, "test", preset)
     background_slots = []
     for index in range(scenes):
         scene = dataset.full_scene(index)

@@ -28,6 +28,8 @@ from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import LocalityBox, SourceViews
 
 _EPS = 1e-6
+# added to each slot's mass share before the square root, so its gradient stays finite at an empty slot
+_USAGE_OFFSET = 1e-4
 
 
 def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int]) -> tuple[Tensor, Tensor]:
@@ -90,8 +92,7 @@ def slot_usage(share: Tensor, mask: Tensor) -> Tensor:
     tokens = mask.sum(dim=-1)  # [B]
     mass = share.sum(dim=-1) / tokens.clamp(min=1)[:, None]  # [B, K], sums to 1 per scene
     has_objects = tokens > 0
-    # the small offset keeps sqrt's gradient finite at an empty slot
-    usage = ((mass + 1e-4).sqrt() - 1e-2).sum(dim=-1)
+    usage = ((mass + _USAGE_OFFSET).sqrt() - _USAGE_OFFSET**0.5).sum(dim=-1)  # an empty slot counts 0
     return (usage * has_objects).sum() / has_objects.sum().clamp(min=1)
 
 

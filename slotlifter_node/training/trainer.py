@@ -237,7 +237,8 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
     return model, optimizer, 0 if state is None else state.step
 
 
-def _dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
+def split_dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
+    """One split of a data set, read the way training reads it (the preset's sizes, rays and views)."""
     single_view = preset.model.lifting.view_aggregation == "single"
     return SceneRayDataset(
         open_scenes(data_dir, split, num_source_views=preset.data.num_source_views),
@@ -251,7 +252,7 @@ def _dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
 
 def _train_loader(data_dir: Path, preset: Preset, context: DistributedContext, start_step: int, workers: int):
     train_cfg = preset.train
-    dataset = _dataset(data_dir, "train", preset)
+    dataset = split_dataset(data_dir, "train", preset)
     if train_cfg.scene_batch % context.world_size:
         raise ValueError(f"train.scene_batch {train_cfg.scene_batch} is not divisible by the {context.world_size} processes")
     sampler = StepBatchSampler(
@@ -287,7 +288,7 @@ def _monitor(options: TrainOptions, preset: Preset, context: DistributedContext,
     if not context.is_main:
         return None
     try:
-        val_data = _dataset(options.data, "val", preset)
+        val_data = split_dataset(options.data, "val", preset)
     except ValueError as error:  # a data set without a val split trains without validation
         print(f"no validation: {error}")
         val_data = None
