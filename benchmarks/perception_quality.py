@@ -6,8 +6,9 @@ On held-out simulated scenes (seeds no training set uses) it scores both methods
 3D F-score at 1 and 2 cm and Chamfer distance against the visible ground-truth surface, mask IoU
 per camera after Hungarian matching, and the UOIS overlap precision/recall/F-measure with the
 share of objects at F >= 0.75; separately for scenes with touching objects. Then id switches
-over a live-rig sequence (a pick, a move, an add) and the latency per 4-camera frame set at two
-render resolutions. The baseline sees ground-truth depth; SlotLifter sees only RGB.
+over a live-rig sequence (a pick, a move, an add) and the latency per 4-camera frame set at
+each render resolution, per sampling mode and precision (the faster modes are also scored for
+quality beside the default). The baseline sees ground-truth depth; SlotLifter sees only RGB.
 Writes `benchmarks/results/perception_quality.md` (with the command that made it).
 """
 
@@ -37,6 +38,7 @@ from slotlifter_node.perception import Perception, PerceptionConfig
 from slotlifter_node.perception.baseline import BaselineConfig, ClusteringBaseline
 from slotlifter_node.perception.clouds import points_from_z_depth, voxel_groups
 from slotlifter_node.perception.rendering import SurfaceSampling
+from slotlifter_node.precision import native_bfloat16
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_sim.live import LiveRigConfig, LiveSimRig
 from slotlifter_sim.renderer import SceneRenderer
@@ -84,35 +86,49 @@ def main(argv: list[str] | None = None) -> int:
     o3d.utility.random.seed(0)
     model, preset, trained = load_model(args.checkpoint)
     rig = load_rig(args.rig).resized(args.size, args.size)
-    config = PerceptionConfig(render_size=(args.render_size, args.render_size))
+    config = PerceptionConfig(render_size=(args.render_size, args.render_size), chunk_size=args.chunk_size)
+    # the reference: every pixel, all the model's samples, float32 (the pipeline's default before the table skip)
+    reference = dataclasses.replace(config, surface_sampling=None, precision="float32")
+    fine = dataclasses.replace(config, surface_sampling=SurfaceSampling(args.fine_points, background_skip=args.background_skip))
     methods = {
         "SlotLifter": lambda: Perception(model, preset, config, rig),
         "RANSAC+DBSCAN (GT depth)": lambda: ClusteringBaseline(BaselineConfig(), rig.scene_box),
+        # the faster modes must show what they cost in mask quality: scored beside the default
+        REFERENCE: lambda: Perception(model, preset, reference, rig),
+        f"SlotLifter, {args.fine_points} fine points": lambda: Perception(model, preset, fine, rig),
     }
-    # the fast sampling must show what it costs in mask quality: it is scored beside the default
-    fast = dataclasses.replace(config, surface_sampling=SurfaceSampling(args.fine_points, background_skip=args.background_skip))
-    methods["SlotLifter, fast sampling"] = lambda: Perception(model, preset, fast, rig)
     quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in methods.items()}
-    del methods["SlotLifter, fast sampling"]
+    for name in (REFERENCE, f"SlotLifter, {args.fine_points} fine points"):
+        del methods[name]
     # warm start is judged on the live sequence, where consecutive frame sets are alike
     methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
     live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name) for name, make in methods.items()}
-    fast = SurfaceSampling(args.fine_points, background_skip=args.background_skip)
-    sampling_modes = {
-        "one pass": None,
-        f"surface-guided, {args.fine_points} fine points": SurfaceSampling(args.fine_points),
-        f"surface-guided, {args.fine_points} fine points, background skip {args.background_skip}": fast,
-    }
     latency = {
-        (size, mode): measure_latency(Perception(model, preset, PerceptionConfig(render_size=(size, size), surface_sampling=sampling), rig), rig, args.latency_repeats)
+        (size, mode): measure_latency(Perception(model, preset, dataclasses.replace(config, render_size=(size, size), **settings), rig), rig, args.latency_repeats)
         for size in args.latency_sizes
-        for mode, sampling in sampling_modes.items()
+        for mode, settings in latency_modes(args).items()
     }
     report = format_report(args, trained, quality, live, latency)
     print(report)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(report)
     return 0
+
+
+REFERENCE = "SlotLifter, one pass, float32"
+
+
+def latency_modes(args) -> dict[str, dict]:
+    """Sampling mode name -> PerceptionConfig fields; the first is the reference the labels are compared with."""
+    skip = SurfaceSampling(background_skip=args.background_skip)
+    modes = {}
+    for precision in ("float32", "bfloat16"):
+        modes[f"one pass, {precision}"] = dict(surface_sampling=None, precision=precision)
+        modes[f"table skip {args.background_skip}, {precision}"] = dict(surface_sampling=skip, precision=precision)
+    for points in sorted({args.fine_points, 4}, reverse=True):
+        sampling = SurfaceSampling(points, background_skip=args.background_skip)
+        modes[f"table skip {args.background_skip} + {points} fine points, bfloat16"] = dict(surface_sampling=sampling, precision="bfloat16")
+    return modes
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -126,7 +142,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--latency-repeats", type=int, default=3)
     parser.add_argument("--latency-sizes", type=int, nargs="+", default=[64, 128], help="render resolutions to time")
     parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the surface-guided fine pass")
-    parser.add_argument("--background-skip", type=float, default=0.9, help="background probability above which the fine pass skips a pixel")
+    parser.add_argument("--background-skip", type=float, default=PerceptionConfig().surface_sampling.background_skip, help="background probability above which the fine pass skips a pixel")
+    parser.add_argument("--chunk-size", type=int, default=PerceptionConfig.chunk_size, help="rays per model call")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
     args = parser.parse_args(argv)
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
@@ -355,10 +372,11 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         summary = summarise(list(score.scenes))
         lines.append(f"| {name} | {score.id_switches} | {summary[7]} | {summary[2]} |")
     lines += ["", f"SlotLifter latency per 4-camera frame set (median of {args.latency_repeats}, {torch.get_num_threads()} threads), seconds:", ""]
-    lines += ["Labels: share of pixels labelled as the one-pass render of the same size labels them (ids matched one to one).", ""]
+    lines += [f"Precision: the network's float type (bfloat16 = autocast; this CPU {'has' if native_bfloat16(torch.device('cpu')) else 'has NO'} native bf16).",
+              "Labels: share of pixels labelled as the one-pass float32 render of the same size labels them (ids matched one to one).", ""]
     lines += ["| render size | sampling | encode | render | postprocess | total | labels as one pass |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for (size, mode), (stages, labels) in latency.items():
-        reference = latency[(size, "one pass")][1]
+        reference = latency[(size, "one pass, float32")][1]
         cells = f"{stages['encode']:.3f} | {stages['render']:.3f} | {stages['postprocess']:.3f} | {sum(stages.values()):.3f}"
         lines.append(f"| {size}x{size} | {mode} | {cells} | {label_agreement(labels, reference):.3f} |")
     return "\n".join(lines) + "\n"

@@ -6,6 +6,7 @@ camera or a checkpoint that is absent or does not fit stops start-up with one cl
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -55,5 +56,7 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
         model, preset, _ = load_checkpoint(checkpoint, params.device)
     except CheckpointError as error:
         raise NodeSetupError(f"parameter 'checkpoint': {error}") from None
-    config = PerceptionConfig(render_size=(params.render_size,) * 2) if params.render_size else PerceptionConfig()
+    config = PerceptionConfig(precision=params.precision)
+    if params.render_size:
+        config = dataclasses.replace(config, render_size=(params.render_size,) * 2)
     return Perception(model, preset, config, rig)

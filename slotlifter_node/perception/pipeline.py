@@ -34,6 +34,7 @@ from slotlifter_node.perception.rendering import (
     render_views_surface_guided,
 )
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
+from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
 from slotlifter_node.types import SourceViews
 
 
@@ -55,14 +56,21 @@ class PerceptionConfig:
     """Spend the model's samples only inside the scene box (plus `box_margin`)."""
     box_margin: float = 0.1
     """Margin around the scene box's [-1, 1]^3, model units."""
-    chunk_size: int = 8192
-    """Rays per model call while rendering (bounds memory)."""
-    surface_sampling: SurfaceSampling | None = None
-    """Render in two passes: a coarse pass finds the surfaces and the table, then few samples per
-    ray near the surfaces (and, with `background_skip`, only where an object may be); None = one
-    pass, every pixel, all the model's samples. Off by default: with the shipped model it is 6x
-    faster at 64x64 (1.65 s against 9.85 s) but fewer objects reach F >= 0.75 (21 % against 38 %,
-    benchmarks/results/perception_quality.md)."""
+    chunk_size: int = 4096
+    """Rays per model call while rendering (bounds memory). Smaller chunks keep the decoder's
+    intermediates in cache: on 2 CPU cores 4096 rendered 13-16 % faster than 8192
+    (benchmarks/results/bench_render_chunks.md)."""
+    surface_sampling: SurfaceSampling | None = field(default_factory=lambda: SurfaceSampling(background_skip=0.5))
+    """Render in two passes: a coarse pass finds the table and the surfaces, then the full
+    resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
+    samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
+    The default skips the table only, about 70 % of the rays at 64x64, with the masks of one pass
+    (12 held-out scenes: mask IoU 0.365 both; float32 render 2.92 s against 8.96 s). `fine_points`
+    8 is 2.4x faster again but its masks are worse (IoU 0.352; benchmarks/results/perception_quality.md)."""
+    precision: str = "auto"
+    """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
+    (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
+    1.6x faster (1.87 s against 2.92 s) and labels 99.9 % of pixels as float32 does."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: on the live rig (9 frame sets, untrained model) it gave 4 id switches against 0 without;
@@ -78,6 +86,8 @@ class PerceptionConfig:
                 raise ValueError(f"PerceptionConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
         if self.min_pixels < 1 or self.chunk_size < 1 or self.box_margin < 0:
             raise ValueError("PerceptionConfig: min_pixels and chunk_size must be >= 1, box_margin >= 0")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"PerceptionConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
 
 
 class Perception:
@@ -97,7 +107,8 @@ class Perception:
         self.tracker = Tracker(config.tracking)
         self._previous_slots: torch.Tensor | None = None
         self._device = next(model.parameters()).device
-        self._fine_model = None if config.surface_sampling is None else model.with_points_per_ray(config.surface_sampling.fine_points)
+        self.compute_dtype = compute_dtype(config.precision, self._device)
+        self._fine_model = _fine_pass_model(model, config.surface_sampling)
         # a single-view lifting layer has no way to combine cameras
         self.max_views = 1 if preset.model.lifting.view_aggregation == "single" else None
 
@@ -121,13 +132,14 @@ class Perception:
         start = time.perf_counter()
         self._validate(frame_set)
         views = [prepare_view(name, frame, *self.preset.data.image_size) for name, frame in frame_set.frames.items()]
-        with torch.inference_mode():
+        with torch.inference_mode(), autocast(self._device, self.compute_dtype):
             encoding = self.model.encode_scene(self._source_views(views), init_slots=self._warm_start_slots())
         encoded = time.perf_counter()
 
         render_height, render_width = self.config.render_size
         render_cameras = [view.pinhole.resized(render_width, render_height) for view in views]
-        renders = self._render(encoding, render_cameras)
+        with autocast(self._device, self.compute_dtype):
+            renders = self._render(encoding, render_cameras)
         rendered = time.perf_counter()
 
         objects, background, labels = self._postprocess(views, renders, frame_set)
@@ -203,6 +215,14 @@ class Perception:
         if len(cloud) < 3 or fit_plane(cloud.points, self.config.cloud).inlier_ratio < self.config.plane_inlier_ratio:
             return None
         return object_result(0, 0, cloud, _native_masks(0, evidence), _slot_confidence(0, evidence))
+
+
+def _fine_pass_model(model, sampling: SurfaceSampling | None):
+    """The network of the second pass: None for one pass, the model itself for whole rays,
+    else the same weights sampling `fine_points` per ray."""
+    if sampling is None:
+        return None
+    return model if sampling.fine_points is None else model.with_points_per_ray(sampling.fine_points)
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,10 +3,11 @@
 All cameras' rays go through the model in one batch (chunked), confined to the scene box:
 outside it there is nothing to find, so the model's fixed number of samples per ray is spent
 where the objects and the table are, and rays that miss the box are not rendered at all.
-Optionally (`SurfaceSampling`) a cheap coarse pass finds the surfaces first and the full-
-resolution pass samples only near them, with far fewer points per ray - and, with
-`background_skip`, only where an object is near: on a tabletop most pixels see nothing but
-table, and the coarse pass has already said so.
+Optionally (`SurfaceSampling`) a cheap coarse pass looks first. With `background_skip` the
+full-resolution pass renders only where an object is near: on a tabletop most pixels see
+nothing but table, and the coarse pass has already said so. With `fine_points` it also samples
+only near the coarse surfaces, with far fewer points per ray - which changes the masks, as the
+decoder's along-ray attention and convolution then see another ray than in training.
 """
 
 from __future__ import annotations
@@ -54,24 +55,36 @@ class ViewRender:
 @dataclass(frozen=True)
 class SurfaceSampling:
     """Two passes instead of one: a coarse pass at 1/`coarse_factor` of the render resolution,
-    with the model's own samples per ray, finds where the surfaces are; the full-resolution pass
-    then spends only `fine_points` samples per ray, within `window` of those surfaces."""
+    with the model's own samples per ray, finds where the surfaces and the table are; the
+    full-resolution pass then skips what is surely table (`background_skip`) and, with
+    `fine_points`, spends only that many samples per ray, within `window` of the surfaces."""
 
-    fine_points: int
-    """Samples per ray of the full-resolution pass."""
+    fine_points: int | None = None
+    """Samples per ray of the full-resolution pass, near the coarse surfaces; None = the model's
+    own samples along the whole ray, as in one pass (the masks stay those of one pass)."""
     coarse_factor: int = 4
-    """The coarse pass renders (h / this) x (w / this) pixels per camera."""
+    """The coarse pass renders (h / this) x (w / this) pixels per camera, but see `min_coarse_size`."""
+    min_coarse_size: int = 16
+    """... and at least this many pixels across (or the whole resolution, if smaller): objects
+    narrower than the coarse rays' spacing can fall between them and be skipped. 16 is what was
+    validated (64x64 renders); at 32x32 an 8x8 coarse pass lost objects (benchmarks/results/)."""
     window: float = 0.15
-    """Model units before the nearest and beyond the farthest surface of a pixel's coarse neighbourhood."""
+    """With `fine_points`: model units before the nearest and beyond the farthest surface of a
+    pixel's coarse neighbourhood."""
     min_opacity: float = 0.02
     """Pixels whose coarse neighbourhood stays below this opacity are empty and not rendered again."""
     background_skip: float | None = None
-    """Pixels whose whole 3x3 coarse neighbourhood is background with at least this probability
-    keep the coarse pass's values (upsampled) and are not rendered again; None renders them all."""
+    """Pixels where the coarse pass's background probability (bilinearly upsampled) is at least
+    this, at the pixel and its neighbours, keep the coarse pass's values and are not rendered
+    again; None renders them all. At 0.5 or more the background is the upsampled label there."""
 
     def __post_init__(self) -> None:
-        if self.fine_points < 1 or self.coarse_factor < 1:
-            raise ValueError(f"SurfaceSampling: fine_points and coarse_factor must be >= 1, got {self.fine_points}, {self.coarse_factor}")
+        if (self.fine_points is not None and self.fine_points < 1) or self.coarse_factor < 1 or self.min_coarse_size < 1:
+            raise ValueError("SurfaceSampling: fine_points, coarse_factor and min_coarse_size must be >= 1, "
+                             f"got {self.fine_points}, {self.coarse_factor}, {self.min_coarse_size}")
+        if self.fine_points is None and self.background_skip is None:
+            raise ValueError("SurfaceSampling: with neither fine_points nor background_skip the second pass renders "
+                             "every ray in full, so the coarse pass is wasted; use surface_sampling=None for one pass")
         if self.window < 0 or not 0.0 <= self.min_opacity <= 1.0:
             raise ValueError(f"SurfaceSampling: need window >= 0 and min_opacity in [0, 1], got {self.window}, {self.min_opacity}")
         if self.background_skip is not None and not 0.0 <= self.background_skip <= 1.0:
@@ -104,8 +117,9 @@ def render_views_surface_guided(
     chunk_size: int,
     sampling: SurfaceSampling,
 ) -> list[ViewRender]:
-    """`render_views` in two passes (see `SurfaceSampling`); fine_model samples `fine_points` per ray."""
-    coarse_cameras = [c.resized(max(1, c.width // sampling.coarse_factor), max(1, c.height // sampling.coarse_factor)) for c in cameras]
+    """`render_views` in two passes (see `SurfaceSampling`); fine_model samples `fine_points` per
+    ray (`model` itself when fine_points is None)."""
+    coarse_cameras = [c.resized(*(_coarse_size(size, sampling) for size in (c.width, c.height))) for c in cameras]
     coarse = _render(model, encoding, *_camera_rays(coarse_cameras, scene_box, interval), chunk_size)
     coarse_views = _split_flat(coarse_cameras, *coarse)  # surface, opacity, slot_probs
     windows = [_fine_window(view[:2], camera, sampling) for view, camera in zip(coarse_views, cameras)]
@@ -125,16 +139,33 @@ def render_views_surface_guided(
     return _split_per_camera(cameras, scene_box.distance_to_world(surface), opacity, slot_probs)
 
 
+def _coarse_size(size: int, sampling: SurfaceSampling) -> int:
+    """Pixels across the coarse pass for `size` pixels across the full resolution."""
+    return min(size, max(size // sampling.coarse_factor, sampling.min_coarse_size))
+
+
 def _settled_background(slot_probs: np.ndarray, camera: Camera, threshold: float) -> np.ndarray:
-    """(h*w,) bool per full-resolution pixel: its 3x3 coarse neighbourhood is all background
-    (slot 0) with probability >= threshold, so a finer look cannot find an object there."""
-    least = cv2.erode(slot_probs[..., 0].astype(np.float32), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
-    settled = cv2.resize(least, (camera.width, camera.height), interpolation=cv2.INTER_NEAREST) >= threshold
-    # beyond the outermost coarse pixel centres interpolation would extrapolate: render those
-    rows = camera.height // (2 * slot_probs.shape[0]) + 1
-    cols = camera.width // (2 * slot_probs.shape[1]) + 1
-    settled[:rows], settled[-rows:], settled[:, :cols], settled[:, -cols:] = False, False, False, False
+    """(h*w,) bool per full-resolution pixel: every coarse ray less than one coarse pixel away
+    (the up to four that bilinear upsampling reads for it) is background with probability >=
+    threshold. An object none of them saw cannot reach the pixel - it would have to fit between
+    them - so a finer look cannot find one there."""
+    background = slot_probs[..., 0]
+    rows = _bilinear_support(camera.height, background.shape[0])
+    cols = _bilinear_support(camera.width, background.shape[1])
+    settled = np.minimum.reduce([background[np.ix_(r, c)] for r in rows for c in cols]) >= threshold
+    # beyond the outermost coarse pixel centres the upsampled depth would be extrapolated: render those
+    border_rows = camera.height // (2 * background.shape[0]) + 1
+    border_cols = camera.width // (2 * background.shape[1]) + 1
+    settled[:border_rows], settled[-border_rows:], settled[:, :border_cols], settled[:, -border_cols:] = False, False, False, False
     return settled.reshape(-1)
+
+
+def _bilinear_support(size: int, coarse_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each of `size` pixels, the indices of the two coarse pixels whose centres bracket it
+    (one, twice, beyond the outermost centres), as cv2's INTER_LINEAR resize reads them."""
+    position = (np.arange(size) + 0.5) * coarse_size / size - 0.5
+    low = np.floor(position).astype(int)
+    return np.clip(low, 0, coarse_size - 1), np.clip(low + 1, 0, coarse_size - 1)
 
 
 def _upsampled(coarse_view: tuple[np.ndarray, ...], coarse_camera: Camera, camera: Camera) -> tuple[np.ndarray, ...]:
@@ -162,7 +193,8 @@ def _axis_cosines(camera: Camera) -> np.ndarray:
 
 
 def _fine_window(coarse: tuple[np.ndarray, np.ndarray], camera: Camera, sampling: SurfaceSampling) -> tuple[np.ndarray, np.ndarray]:
-    """Per full-resolution pixel (h*w,): the ray interval around its 3x3 coarse neighbourhood's surfaces.
+    """Per full-resolution pixel (h*w,): the ray interval around its 3x3 coarse neighbourhood's
+    surfaces (the whole ray when `sampling.fine_points` is None).
 
     Empty neighbourhoods get an empty interval (near > far), so they are not rendered.
     """
@@ -174,6 +206,9 @@ def _fine_window(coarse: tuple[np.ndarray, np.ndarray], camera: Camera, sampling
     size = (camera.width, camera.height)
     nearest = cv2.resize(nearest, size, interpolation=cv2.INTER_NEAREST).reshape(-1)
     farthest = cv2.resize(farthest, size, interpolation=cv2.INTER_NEAREST).reshape(-1)
+    if sampling.fine_points is None:
+        empty = ~np.isfinite(nearest)
+        return np.where(empty, np.inf, -np.inf), np.full(len(nearest), np.inf)
     return nearest - sampling.window, farthest + sampling.window
 
 

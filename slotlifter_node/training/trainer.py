@@ -12,7 +12,6 @@ tensorboard/, checkpoints/step_NNNNNNN.pt (the last few) and checkpoints/best.pt
 
 from __future__ import annotations
 
-import contextlib
 import re
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -27,6 +26,7 @@ from slotlifter_node.config import Preset, TrainConfig
 from slotlifter_node.data.datasets import Batch, SceneRayDataset, make_collate, open_scenes
 from slotlifter_node.model.presets import load_preset, preset_to_dict
 from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.precision import autocast
 from slotlifter_node.stop_request import StopRequest
 from slotlifter_node.training import checkpoint as ckpt
 from slotlifter_node.training.distributed import (
@@ -187,9 +187,7 @@ def _step_losses(
 
 def _autocast(device: torch.device):
     """bf16 autocast on CUDA; full precision on CPU (CPU bf16 is slower here, not faster)."""
-    if device.type == "cuda":
-        return torch.autocast("cuda", dtype=torch.bfloat16)
-    return contextlib.nullcontext()
+    return autocast(device, torch.bfloat16 if device.type == "cuda" else torch.float32)
 
 
 # ---------------------------------------------------------------- setup

@@ -16,6 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: node_sup
 import node_support  # noqa: E402
 
 from slotlifter_node.cli import demo, launch  # noqa: E402
+from slotlifter_node.geometry.rig import load_rig  # noqa: E402
 from slotlifter_node.node.params import NodeParams, ParamsError  # noqa: E402
 
 REPO = node_support.REPO
@@ -114,3 +115,12 @@ def test_launch_over_zenoh_runs_one_process_per_role(checkpoint, tmp_path):
                                capture_output=True, text=True, timeout=300, cwd=REPO)
     assert completed.returncode == 0, completed.stderr
     assert "[grasp client] stamp" in completed.stdout and "[node]" in completed.stdout
+
+
+def test_the_node_parameters_configure_the_pipeline(checkpoint):
+    from slotlifter_node.node.build import load_pipeline
+
+    rig = load_rig(REPO / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
+    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32"), rig)
+    assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
+    assert str(perception.compute_dtype) == "torch.float32"

@@ -60,3 +60,10 @@ def test_a_bad_params_file_is_refused_naming_the_parameter_and_file(tmp_path, bo
 def test_a_malformed_params_file_is_refused(tmp_path, text):
     with pytest.raises(ParamsError, match="params.yaml"):
         NodeParams.from_yaml(write(tmp_path, text))
+
+
+def test_the_precision_choices_are_the_pipelines():
+    from slotlifter_node.precision import PRECISIONS
+
+    precision = next(spec for spec in dataclasses.fields(NodeParams) if spec.name == "precision")
+    assert precision.metadata["choices"] == PRECISIONS

@@ -190,6 +190,8 @@ def test_config_rejects_bad_values():
         PerceptionConfig(opacity_threshold=1.5)
     with pytest.raises(ValueError, match="render_size"):
         PerceptionConfig(render_size=(0, 64))
+    with pytest.raises(ValueError, match="precision must be one of"):
+        PerceptionConfig(precision="half")
 
 
 def test_slots_with_too_few_pixels_are_not_published(scene):
@@ -243,6 +245,41 @@ def test_background_skip_renders_only_near_objects_and_keeps_the_labels(scene):
         assert (skipped.slot_probs.argmax(-1)[objects] > 0).mean() > 0.95
 
 
+def test_whole_ray_background_skip_renders_fewer_rays_and_matches_one_pass_where_it_renders(scene):
+    """The default second pass: whole rays as in one pass, but none through surely-table pixels."""
+    _, _, fine_rays = _one_and_two_pass(scene, SurfaceSampling(8, window=0.1))
+    one_pass, skipping, skipped_rays = _one_and_two_pass(scene, SurfaceSampling(background_skip=0.9))
+    assert skipped_rays < 0.5 * fine_rays
+    for single, skipped in zip(one_pass, skipping):
+        objects = single.slot_probs.argmax(-1) > 0
+        assert np.array_equal(skipped.slot_probs[objects], single.slot_probs[objects])
+        assert np.array_equal(skipped.distance[objects], single.distance[objects])
+        assert (single.slot_probs.argmax(-1) == skipped.slot_probs.argmax(-1)).mean() > 0.98
+
+
+def test_a_second_pass_that_saves_nothing_is_refused():
+    with pytest.raises(ValueError, match="neither fine_points nor background_skip"):
+        SurfaceSampling()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("precision, dtype", [("float32", "torch.float32"), ("bfloat16", "torch.bfloat16")])
+def test_the_precision_setting_reaches_the_decoder(precision, dtype):
+    """Untrained tiny SlotLifter: the decoder's matrix products run in the configured dtype."""
+    import torch
+
+    from slotlifter_node.model.slotlifter import SlotLifter
+
+    torch.manual_seed(0)
+    model = SlotLifter(PRESET.model)
+    seen = set()
+    model.decoder.to_query.register_forward_hook(lambda module, args, output: seen.add(str(output.dtype)))
+    config = PerceptionConfig(render_size=(8, 8), precision=precision, surface_sampling=SurfaceSampling(coarse_factor=2, background_skip=0.9))
+    result = Perception(model, PRESET, config, SCENE_BOX).process(frame_set(SEPARATED, ring_cameras(32))[0])
+    assert seen == {dtype}
+    assert all(labels.shape == (32, 32) for labels in result.labels.values())
+
+
 @pytest.mark.slow
 def test_surface_guided_pipeline_runs_the_real_model_with_fewer_points_per_ray():
     """Untrained tiny SlotLifter: checks the wiring (shared weights, shapes), not the quality."""
@@ -278,3 +315,29 @@ def test_frames_from_cameras_outside_the_rig_are_refused(scene):
     frames, _ = frame_set(SEPARATED, [Camera("side_cam", c.width, c.height, c.K, c.cam_to_world) for c in cameras[:1]])
     with pytest.raises(PerceptionInputError, match="'side_cam'.*not in rig"):
         Perception(model, PRESET, PerceptionConfig(), rig).process(frames)
+
+
+@pytest.mark.parametrize("threshold", [0.5, 0.9])
+def test_the_table_skip_renders_everywhere_an_object_seen_by_one_coarse_ray_may_reach(threshold):
+    """One coarse ray (of 8x8) sees an object: every pixel short of its neighbours' rays is
+    rendered (the object may reach that far unseen), no pixel beyond them but the image border
+    (where the table's upsampled depth would be extrapolated)."""
+    from slotlifter_node.perception.rendering import _settled_background
+
+    coarse = np.zeros((8, 8, 3), np.float32)
+    coarse[..., 0] = 1.0
+    coarse[4, 4] = (0.0, 1.0, 0.0)
+    settled = _settled_background(coarse, ring_cameras(32)[0], threshold).reshape(32, 32)
+    # that ray passes through full-resolution pixel coordinate 17.5, its neighbours through 13.5 and 21.5
+    expected = np.ones((32, 32), bool)
+    expected[14:22, 14:22] = False
+    expected[:3], expected[-3:], expected[:, :3], expected[:, -3:] = False, False, False, False  # the border always is
+    assert np.array_equal(settled, expected)
+
+
+def test_the_coarse_pass_never_spaces_its_rays_wider_than_16_across():
+    from slotlifter_node.perception.rendering import _coarse_size
+
+    sampling = SurfaceSampling(background_skip=0.5)
+    assert [_coarse_size(size, sampling) for size in (128, 64, 32, 8)] == [32, 16, 16, 8]
+    assert _coarse_size(32, SurfaceSampling(background_skip=0.5, min_coarse_size=4)) == 8
