@@ -73,8 +73,8 @@ class PerceptionConfig:
     1.6x faster (1.87 s against 2.92 s) and labels 99.9 % of pixels as float32 does."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
-    Off: on the live rig (9 frame sets, untrained model) it gave 4 id switches against 0 without;
-    re-measure with the trained checkpoint (benchmarks/perception_quality.py)."""
+    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
+    switches against 2 without, and overlap F 0.25 against 0.75 (benchmarks/results/perception_quality.md)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
