@@ -186,7 +186,8 @@ def _step_losses(
 
 
 def _autocast(device: torch.device):
-    """bf16 autocast on CUDA; full precision on CPU (CPU bf16 is slower here, not faster)."""
+    """bf16 autocast on CUDA; full precision on CPU, where no training run has yet checked what
+    bf16 does to quality (inference checked: perception's `precision`)."""
     return autocast(device, torch.bfloat16 if device.type == "cuda" else torch.float32)
 
 
