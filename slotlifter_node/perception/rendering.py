@@ -162,7 +162,7 @@ def _settled_background(slot_probs: np.ndarray, camera: Camera, threshold: float
 
 def _bilinear_support(size: int, coarse_size: int) -> tuple[np.ndarray, np.ndarray]:
     """For each of `size` pixels, the indices of the two coarse pixels whose centres bracket it
-    (one, twice, beyond the outermost centres), as cv2's INTER_LINEAR resize reads them."""
+    (the same one twice beyond the outermost centres), as cv2's INTER_LINEAR resize reads them."""
     position = (np.arange(size) + 0.5) * coarse_size / size - 0.5
     low = np.floor(position).astype(int)
     return np.clip(low, 0, coarse_size - 1), np.clip(low + 1, 0, coarse_size - 1)
