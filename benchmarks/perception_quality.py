@@ -93,13 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     methods = {
         "SlotLifter": lambda: Perception(model, preset, config, rig),
         "RANSAC+DBSCAN (GT depth)": lambda: ClusteringBaseline(BaselineConfig(), rig.scene_box),
-        # the faster modes must show what they cost in mask quality: scored beside the default
+    }
+    # the default must show it loses nothing, the faster mode what it costs: scored beside it
+    quality_only = {
         REFERENCE: lambda: Perception(model, preset, reference, rig),
         f"SlotLifter, {args.fine_points} fine points": lambda: Perception(model, preset, fine, rig),
     }
-    quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in methods.items()}
-    for name in (REFERENCE, f"SlotLifter, {args.fine_points} fine points"):
-        del methods[name]
+    quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in {**methods, **quality_only}.items()}
     # warm start is judged on the live sequence, where consecutive frame sets are alike
     methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
     live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name) for name, make in methods.items()}
