@@ -65,12 +65,12 @@ class PerceptionConfig:
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
     The default skips the table only, about 70 % of the rays at 64x64, with the masks of one pass
-    (12 held-out scenes: mask IoU 0.365 both; float32 render 2.92 s against 8.96 s). `fine_points`
-    8 is 2.4x faster again but its masks are worse (IoU 0.352; benchmarks/results/perception_quality.md)."""
+    (12 held-out scenes: mask IoU 0.365 both; float32 render 2.87 s against 8.63 s). `fine_points`
+    8 is 2.9x faster again but its masks are worse (IoU 0.352; benchmarks/results/perception_quality.md)."""
     precision: str = "auto"
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
-    1.6x faster (1.87 s against 2.92 s) and labels 99.9 % of pixels as float32 does."""
+    1.8x faster (1.63 s against 2.87 s) and labels 99.9 % of pixels as float32 does."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
