@@ -2,7 +2,7 @@
 
 bfloat16 autocast halves the memory traffic of every matrix product; it pays only where the
 hardware multiplies bf16 natively (CUDA GPUs from Ampere on; x86 CPUs with AVX512-BF16 or AMX,
-such as Sapphire Rapids). Elsewhere it is emulated and slower, so "auto" keeps float32 there.
+such as Sapphire Rapids), so "auto" uses it only there (no other hardware was measured).
 """
 
 from __future__ import annotations

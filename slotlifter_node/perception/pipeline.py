@@ -64,7 +64,7 @@ class PerceptionConfig:
     """Render in two passes: a coarse pass finds the table and the surfaces, then the full
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
-    The default skips the table only, about 70 % of the rays at 64x64, with the masks of one pass
+    The default skips the table only, with the masks of one pass
     (12 held-out scenes: mask IoU 0.365 both; float32 render 2.87 s against 8.63 s). `fine_points`
     8 is 2.9x faster again but its masks are worse (IoU 0.352; benchmarks/results/perception_quality.md)."""
     precision: str = "auto"

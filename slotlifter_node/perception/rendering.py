@@ -67,7 +67,8 @@ class SurfaceSampling:
     min_coarse_size: int = 16
     """... and at least this many pixels across (or the whole resolution, if smaller): objects
     narrower than the coarse rays' spacing can fall between them and be skipped. 16 is what was
-    validated (64x64 renders); at 32x32 an 8x8 coarse pass lost objects (benchmarks/results/)."""
+    validated (64x64 renders); at 32x32 an 8x8 coarse pass cut mask IoU from 0.352 to 0.334
+    (`benchmarks/perception_quality.py --render-size 32`, run before this setting existed)."""
     window: float = 0.15
     """With `fine_points`: model units before the nearest and beyond the farthest surface of a
     pixel's coarse neighbourhood."""
