@@ -8,6 +8,7 @@
     render_size: 0  # square resolution masks and depth are rendered at; 0 = the pipeline's default [0, 1024]
     inference_threads: 0  # torch CPU threads for inference; 0 = torch's default (all cores) [0, 256]
     precision: auto  # network float type; auto = bfloat16 where the device has it natively, else float32; one of ['auto', 'float32', 'bfloat16']
+    cloud_depth: measured  # object clouds from the cameras' own depth images where they send one, else the rendered depth; one of ['measured', 'rendered']
     image_topic: '{camera}/image_raw'  # input image topic template (sensor_msgs/Image)
     camera_info_topic: '{camera}/camera_info'  # input CameraInfo topic template; overrides the rig's intrinsics
     objects_topic: slotlifter/objects  # slotlifter_msgs/SlotObjectArray output

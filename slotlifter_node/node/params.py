@@ -43,6 +43,8 @@ class NodeParams:
     inference_threads: int = param(0, "torch CPU threads for inference; 0 = torch's default (all cores)", low=0, high=256)
     precision: str = param("auto", "network float type; auto = bfloat16 where the device has it natively, else float32",
                            choices=("auto", "float32", "bfloat16"))
+    cloud_depth: str = param("measured", "object clouds from the cameras' own depth images where they send one, else the rendered depth",
+                             choices=("measured", "rendered"))
     # topics (relative names; `{camera}` = camera name)
     image_topic: str = param("{camera}/image_raw", "input image topic template (sensor_msgs/Image)")
     camera_info_topic: str = param("{camera}/camera_info", "input CameraInfo topic template; overrides the rig's intrinsics")

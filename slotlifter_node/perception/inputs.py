@@ -30,12 +30,14 @@ class PreparedView:
         produced at this size.
     pinhole: the same camera undistorted at the model's input size.
     image: (H, W, 3) uint8 RGB seen by `pinhole`.
+    native_image: the frame's image as delivered, uint8 RGB seen by `native`.
     """
 
     name: str
     native: Camera
     pinhole: Camera
     image: np.ndarray
+    native_image: np.ndarray
 
 
 def validate_frame_set(frame_set: FrameSet, max_views: int | None) -> None:
@@ -66,6 +68,19 @@ def _validate_frame(where: str, frame: CameraFrame) -> None:
     for field_name in ("K", "cam_to_world", "dist"):
         if not np.all(np.isfinite(getattr(frame.camera, field_name))):
             raise PerceptionInputError(f"{where}: camera {field_name} contains NaN or infinite values")
+    if frame.depth is not None:
+        _validate_depth(where, np.asarray(frame.depth))
+
+
+def _validate_depth(where: str, depth: np.ndarray) -> None:
+    """NaN and 0 mean "no measurement"; anything else must be a finite positive distance."""
+    if depth.ndim != 2 or min(depth.shape) == 0:
+        raise PerceptionInputError(f"{where}: depth has shape {depth.shape}, expected a non-empty (H, W) z-depth image")
+    if not np.issubdtype(depth.dtype, np.floating):
+        raise PerceptionInputError(f"{where}: depth dtype {depth.dtype}, expected float metres (NaN = no measurement)")
+    measured = depth[~np.isnan(depth)]
+    if np.isinf(measured).any() or (measured < 0).any():
+        raise PerceptionInputError(f"{where}: depth contains infinite or negative values (use NaN for no measurement)")
 
 
 def prepare_view(name: str, frame: CameraFrame, height: int, width: int) -> PreparedView:
@@ -76,7 +91,7 @@ def prepare_view(name: str, frame: CameraFrame, height: int, width: int) -> Prep
     if (native.height, native.width) != (image_height, image_width):
         native = native.resized(image_width, image_height)
     pinhole = Camera(name, width, height, native.resized(width, height).K, native.cam_to_world)
-    return PreparedView(name, native, pinhole, _to_pinhole(image, native, pinhole))
+    return PreparedView(name, native, pinhole, _to_pinhole(image, native, pinhole), image)
 
 
 def native_to_pinhole_pixels(native: Camera, pinhole: Camera) -> np.ndarray:

@@ -22,7 +22,15 @@ from slotlifter_node.config import Preset
 from slotlifter_node.frames import FrameSet, ObjectResult, SceneObjects
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.geometry.scene_box import SceneBox
-from slotlifter_node.perception.clouds import Cloud, CloudConfig, clean_cloud, fit_plane, object_result, points_along_rays
+from slotlifter_node.perception.clouds import (
+    Cloud,
+    CloudConfig,
+    clean_cloud,
+    fit_plane,
+    object_result,
+    points_along_rays,
+    points_from_z_depth,
+)
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
 from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
 from slotlifter_node.perception.rendering import (
@@ -36,6 +44,8 @@ from slotlifter_node.perception.rendering import (
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
 from slotlifter_node.types import SourceViews
+
+CLOUD_DEPTHS = ("measured", "rendered")
 
 
 @dataclass(frozen=True)
@@ -71,6 +81,12 @@ class PerceptionConfig:
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
     1.8x faster (1.63 s against 2.87 s) and labels 99.9 % of pixels as float32 does."""
+    cloud_depth: str = "measured"
+    """Where object clouds take their depth from: "measured" back-projects a camera's own depth
+    image (RGB-D cameras, the simulator) inside the slot's mask at the camera's native resolution,
+    and uses the rendered depth for cameras that deliver none; "rendered" always uses the model's
+    depth. On 12 held-out simulated scenes measured depth raises F@1cm from 0.29 to PLACEHOLDER
+    (benchmarks/results/perception_quality.md); simulated depth has no sensor noise."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
@@ -86,6 +102,8 @@ class PerceptionConfig:
                 raise ValueError(f"PerceptionConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
         if self.min_pixels < 1 or self.chunk_size < 1 or self.box_margin < 0:
             raise ValueError("PerceptionConfig: min_pixels and chunk_size must be >= 1, box_margin >= 0")
+        if self.cloud_depth not in CLOUD_DEPTHS:
+            raise ValueError(f"PerceptionConfig.cloud_depth must be one of {CLOUD_DEPTHS}, got {self.cloud_depth!r}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"PerceptionConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
 
@@ -196,7 +214,8 @@ class Perception:
     def _postprocess(
         self, views: list[PreparedView], renders: list[ViewRender], frame_set: FrameSet
     ) -> tuple[tuple[ObjectResult, ...], ObjectResult | None, dict[str, np.ndarray]]:
-        evidence = [_SlotEvidence.of(view, render, self.config) for view, render in zip(views, renders)]
+        depths = [frame_set.frames[view.name].depth for view in views]
+        evidence = [_SlotEvidence.of(view, render, depth, self.config) for view, render, depth in zip(views, renders, depths)]
         num_slots = renders[0].slot_probs.shape[-1]
         pixel_counts = sum(np.bincount(e.render_labels.ravel(), minlength=num_slots) for e in evidence)
         candidates = [slot for slot in range(1, num_slots) if pixel_counts[slot] >= self.config.min_pixels]
@@ -229,44 +248,87 @@ def _fine_pass_model(model, sampling: SurfaceSampling | None):
 class _SlotEvidence:
     """One camera's rendered evidence, prepared once and shared by every slot.
 
-    render_labels: (h, w) argmax slot; label_probs: (h, w, K); surface_points: (h*w, 3) metres;
-    colors: (h*w, 3) uint8; usable: (h, w) pixels whose opacity passes the threshold.
-    native_labels: (H, W) argmax slot at the camera's native resolution.
+    render_labels: (h, w) argmax slot; label_probs: (h, w, K); native_labels: (H, W) argmax slot
+    at the camera's native resolution; cloud_points: the points this camera can give the clouds.
     """
 
     name: str
-    render: ViewRender
     render_labels: np.ndarray
     label_probs: np.ndarray
-    surface_points: np.ndarray
-    colors: np.ndarray
-    usable: np.ndarray
     native_labels: np.ndarray
-    slot_prob_threshold: float
+    cloud_points: "_LabelledPoints"
 
     @staticmethod
-    def of(view: PreparedView, render: ViewRender, config: PerceptionConfig) -> "_SlotEvidence":
+    def of(view: PreparedView, render: ViewRender, depth: np.ndarray | None, config: PerceptionConfig) -> "_SlotEvidence":
+        """depth: the frame's own (H', W') metric z-depth, or None."""
         probs = label_probabilities(render)
-        camera = render.camera
-        colors = cv2.resize(view.image, (camera.width, camera.height), interpolation=cv2.INTER_AREA).reshape(-1, 3)
-        usable = (render.opacity >= config.opacity_threshold) & np.isfinite(render.distance)
-        return _SlotEvidence(
-            name=view.name,
-            render=render,
-            render_labels=probs.argmax(axis=-1),
-            label_probs=probs,
-            surface_points=points_along_rays(camera, np.nan_to_num(render.distance)),
-            colors=colors,
-            usable=usable,
-            native_labels=native_label_probabilities(probs, camera, view.native).argmax(axis=-1),
-            slot_prob_threshold=config.slot_prob_threshold,
-        )
+        native_probs = native_label_probabilities(probs, render.camera, view.native)
+        native_labels = native_probs.argmax(axis=-1)
+        if depth is not None and config.cloud_depth == "measured":
+            cloud_points = _measured_points(view, render, probs, native_probs, depth, config)
+        else:
+            cloud_points = _rendered_points(view, render, probs, config)
+        return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_labels, cloud_points)
 
     def cloud(self, slot: int) -> Cloud:
-        keep = (self.render_labels == slot) & self.usable & (self.render.slot_probs[..., slot] >= self.slot_prob_threshold)
-        keep = keep.ravel()
-        confidence = (self.render.opacity * self.render.slot_probs[..., slot]).ravel()[keep]
-        return Cloud(self.surface_points[keep], self.colors[keep], confidence.astype(np.float32))
+        return self.cloud_points.cloud.select(self.cloud_points.labels == slot)
+
+
+@dataclass(frozen=True, eq=False)
+class _LabelledPoints:
+    """Cloud points of one camera that passed the thresholds, each with its slot: labels (M,)."""
+
+    cloud: Cloud
+    labels: np.ndarray
+
+
+def _rendered_points(view: PreparedView, render: ViewRender, probs: np.ndarray, config: PerceptionConfig) -> _LabelledPoints:
+    """Render pixels back-projected along their rays to the rendered surface.
+
+    probs (h, w, K): `label_probabilities(render)`; a pixel counts if its opacity and its own
+    slot's probability pass the thresholds; its confidence is opacity x slot probability.
+    """
+    camera = render.camera
+    labels = probs.argmax(axis=-1).ravel()
+    slot_prob = _at_labels(render.slot_probs, labels)
+    keep = ((render.opacity >= config.opacity_threshold) & np.isfinite(render.distance)).ravel() & (slot_prob >= config.slot_prob_threshold)
+    points = points_along_rays(camera, np.nan_to_num(render.distance))[keep]
+    colors = cv2.resize(view.image, (camera.width, camera.height), interpolation=cv2.INTER_AREA).reshape(-1, 3)[keep]
+    confidence = (render.opacity.ravel() * slot_prob)[keep].astype(np.float32)
+    return _LabelledPoints(Cloud(points, colors, confidence), labels[keep])
+
+
+def _measured_points(
+    view: PreparedView, render: ViewRender, probs: np.ndarray, native_probs: np.ndarray, depth: np.ndarray, config: PerceptionConfig
+) -> _LabelledPoints:
+    """Pixels of a measured (H', W') depth image, back-projected along their own rays.
+
+    Each is labelled by the label probabilities at its pixel: native_probs (H, W, K) when the
+    depth image has the image's size, else `probs` (h, w, K) of the render resampled to it. It
+    counts if its label's probability passes `slot_prob_threshold`, which is also its confidence.
+    """
+    depth_camera = view.native.resized(depth.shape[1], depth.shape[0])
+    if depth.shape != native_probs.shape[:2]:
+        native_probs = native_label_probabilities(probs, render.camera, depth_camera)
+    points, valid = points_from_z_depth(depth_camera, depth)
+    labels = native_probs.argmax(axis=-1).ravel()
+    label_prob = _at_labels(native_probs, labels)
+    keep = valid & (label_prob >= config.slot_prob_threshold)
+    colors = _nearest_resized(view.native_image, *depth.shape).reshape(-1, 3)[keep]
+    return _LabelledPoints(Cloud(points[keep], colors, label_prob[keep].astype(np.float32)), labels[keep])
+
+
+def _at_labels(values: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """values (..., K) per pixel and slot, labels (N,) flat -> (N,) each pixel's value for its label."""
+    return np.take_along_axis(values.reshape(len(labels), -1), labels[:, None], axis=1)[:, 0]
+
+
+def _nearest_resized(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """(H', W', ...) -> (height, width, ...), each pixel taking the source pixel under its centre
+    (cv2's INTER_NEAREST is not centre-aligned: it shifts the image when shrinking)."""
+    rows = ((np.arange(height) + 0.5) * image.shape[0] / height).astype(int)
+    cols = ((np.arange(width) + 0.5) * image.shape[1] / width).astype(int)
+    return image[rows[:, None], cols]
 
 
 def _slot_cloud(slot: int, evidence: list[_SlotEvidence]) -> Cloud:

@@ -121,6 +121,7 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
     from slotlifter_node.node.build import load_pipeline
 
     rig = load_rig(REPO / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
-    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32"), rig)
+    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", cloud_depth="rendered"), rig)
     assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
+    assert perception.config.cloud_depth == "rendered"
     assert str(perception.compute_dtype) == "torch.float32"

@@ -45,12 +45,21 @@ def scene():
     return KnownSceneModel(SEPARATED), cameras
 
 
-@pytest.mark.parametrize("sampling", [None, SurfaceSampling(8, background_skip=0.9)], ids=["one pass", "fast two-pass"])
-def test_clouds_land_on_the_true_surfaces(scene, sampling):
-    """Also with the table filled in from the coarse pass: its points must stay on the table."""
+@pytest.mark.parametrize(
+    "sampling, cloud_depth, drop_depth",
+    [(None, "rendered", ()), (SurfaceSampling(8, background_skip=0.9), "rendered", ()), (None, "measured", ()),
+     (None, "measured", ("cam0", "cam2"))],
+    ids=["one pass", "fast two-pass", "measured depth", "measured depth, two cameras without"],
+)
+def test_clouds_land_on_the_true_surfaces(scene, sampling, cloud_depth, drop_depth):
+    """Also with the table filled in from the coarse pass (its points must stay on the table), and
+    with measured depth, where cameras that deliver none fall back to the rendered depth."""
     model, cameras = scene
     frames, truth = frame_set(SEPARATED, cameras)
-    result = Perception(model, PRESET, PerceptionConfig(surface_sampling=sampling), SCENE_BOX).process(frames)
+    for name in drop_depth:
+        frames = broken(frames, name, depth=None)
+    config = PerceptionConfig(surface_sampling=sampling, cloud_depth=cloud_depth)
+    result = Perception(model, PRESET, config, SCENE_BOX).process(frames)
 
     matched = match_objects(result, truth)
     assert sorted(matched) == [1, 2, 3] and len(result.objects) == 3
@@ -167,6 +176,8 @@ def test_bad_inputs_raise_errors_that_name_the_camera_and_leave_the_pipeline_usa
         "cam_to_world contains NaN": broken(frames, "cam2", camera=bad_pose_camera),
         "(H, W, 3) RGB": broken(frames, "cam3", image=np.zeros((96, 96, 4), np.uint8)),
         "no camera frames": FrameSet({}, frames.expected_cameras, 0, 0),
+        "depth contains infinite or negative": broken(frames, "cam0", depth=np.full((96, 96), -1.0, np.float32)),
+        "depth has shape": broken(frames, "cam1", depth=np.zeros((96, 96, 3), np.float32)),
     }
     for expected, bad in cases.items():
         with pytest.raises(PerceptionInputError, match=expected.replace("(", r"\(").replace(")", r"\)")) as error:
@@ -192,6 +203,8 @@ def test_config_rejects_bad_values():
         PerceptionConfig(render_size=(0, 64))
     with pytest.raises(ValueError, match="precision must be one of"):
         PerceptionConfig(precision="half")
+    with pytest.raises(ValueError, match="cloud_depth must be one of"):
+        PerceptionConfig(cloud_depth="stereo")
 
 
 def test_slots_with_too_few_pixels_are_not_published(scene):
