@@ -8,9 +8,9 @@ per camera after Hungarian matching, and the UOIS overlap precision/recall/F-mea
 share of objects at F >= 0.75; separately for scenes with touching objects. Then id switches
 over a live-rig sequence (a pick, a move, an add) and the latency per 4-camera frame set at
 each render resolution, per sampling mode and precision (the faster modes are also scored for
-quality beside the default). The baseline segments ground-truth depth; SlotLifter segments RGB
-alone, and its clouds take the same depth images (the default `cloud_depth="measured"`) or, in
-the row "rendered depth", the model's own depth.
+quality beside the default). The baseline segments ground-truth depth. SlotLifter segments RGB;
+by default (`use_measured_depth`) its clouds come from the same depth images inside its masks, and
+depth on the table plane is background; the row "RGB only" uses the model's own depth instead.
 Writes `benchmarks/results/perception_quality.md` (with the command that made it).
 """
 
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     quality_only = {
         REFERENCE: lambda: Perception(model, preset, reference, rig),
         f"SlotLifter, {args.fine_points} fine points": lambda: Perception(model, preset, fine, rig),
-        RENDERED_DEPTH: lambda: Perception(model, preset, dataclasses.replace(config, cloud_depth="rendered"), rig),
+        RGB_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, use_measured_depth=False), rig),
     }
     quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in {**methods, **quality_only}.items()}
     # warm start is judged on the live sequence, where consecutive frame sets are alike
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 REFERENCE = "SlotLifter, one pass, float32"
-RENDERED_DEPTH = "SlotLifter, rendered depth"
+RGB_ONLY = "SlotLifter, RGB only"
 
 
 def latency_modes(args) -> dict[str, dict]:
@@ -359,8 +359,9 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         f"SlotLifter rendered at {args.render_size}x{args.render_size}. Per ground-truth object; unmatched objects score 0.",
         "F@1cm/F@2cm: 3D F-score against the visible ground-truth surface; Chamfer: median over matched objects, mm;",
         "IoU: mask IoU per camera after Hungarian matching; P/R/F: UOIS overlap measure over all pixels; F>=0.75: share of objects.",
-        "Depth: the baseline segments the ground-truth depth images; SlotLifter segments the RGB images alone and builds",
-        f"its clouds from the same depth images inside its masks, except in \"{RENDERED_DEPTH}\", which uses the model's depth.",
+        "Depth: the baseline segments the ground-truth depth images. SlotLifter segments the RGB images; its clouds come from",
+        "the same depth images inside its masks, and depth on the table plane is background (`use_measured_depth`), except",
+        f"in \"{RGB_ONLY}\", which never reads depth: its clouds come from the model's rendered depth.",
         "",
         "| method | scenes | objects | F@1cm | F@2cm | Chamfer mm | mask IoU | overlap P | overlap R | overlap F | F>=0.75 |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",

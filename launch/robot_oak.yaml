@@ -9,6 +9,7 @@ transport: inprocess
 params_file: params/slotlifter.yaml
 parameters:
   rig_file: calibration/rigs/robot-oak.yaml
+  depth_topic: "{camera}/depth/image_rect"   # the cameras with depth: true send their stereo depth
 processes: [oak_rig, node, grasp_client]
 # the cameras: slotlifter_calibration.oak.OakSourceConfig / OakCameraConfig fields
 oak:

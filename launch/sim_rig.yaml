@@ -9,6 +9,7 @@ transport: inprocess
 params_file: params/slotlifter.yaml
 parameters:
   render_size: 32
+  depth_topic: "{camera}/depth/image_rect"   # the simulated cameras are RGB-D; "" = colour only
 # the simulated rig: frame sets per second, image width (pixels), how many (0 = until Ctrl-C)
 rig:
   rate_hz: 2.0

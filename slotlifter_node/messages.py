@@ -308,6 +308,11 @@ def camera_image(frame: CameraFrame) -> Any:
     return _image(np.ascontiguousarray(frame.image, dtype=np.uint8), frame.stamp_ns, frame.camera.name, "rgb8")
 
 
+def depth_image(depth: np.ndarray, stamp: int, frame_id: str) -> Any:
+    """(H, W) float metres, NaN = none -> the 32FC1 Image of a registered depth stream."""
+    return _image(np.ascontiguousarray(depth, dtype=np.float32), stamp, frame_id, "32FC1")
+
+
 def _image(pixels: np.ndarray, stamp: int, frame_id: str, encoding: str) -> Any:
     height, width = pixels.shape[:2]
     return new_message(IMAGE, header=header(stamp, frame_id), height=height, width=width, encoding=encoding,

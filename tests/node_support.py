@@ -71,11 +71,11 @@ def sim_rig() -> Rig:
     return load_rig(RIG_FILE)
 
 
-def live_frame_sets(count: int, seed: int = 0, rate_hz: float = 30.0) -> tuple[list[FrameSet], object]:
+def live_frame_sets(count: int, seed: int = 0, rate_hz: float = 30.0, with_depth: bool = False) -> tuple[list[FrameSet], object]:
     """`count` frame sets of the live simulated rig (not real time) and the rig object (ground truth)."""
     from slotlifter_sim.live import LiveRigConfig, LiveSimRig
 
-    live = LiveSimRig(sim_rig(), LiveRigConfig(rate_hz=rate_hz, width=IMAGE_WIDTH, realtime=False, with_depth=False, seed=seed))
+    live = LiveSimRig(sim_rig(), LiveRigConfig(rate_hz=rate_hz, width=IMAGE_WIDTH, realtime=False, with_depth=with_depth, seed=seed))
     return list(itertools.islice(live, count)), live
 
 
@@ -96,13 +96,15 @@ class SlowPipeline:
 
 
 class RecordingPipeline:
-    """Wraps the real pipeline and keeps what it returned, by frame-set sequence."""
+    """Wraps the real pipeline and keeps what it was given and what it returned, by frame-set sequence."""
 
     def __init__(self, pipeline) -> None:
         self.pipeline = pipeline
+        self.inputs: dict[int, FrameSet] = {}
         self.results: dict[int, SceneObjects] = {}
 
     def process(self, frame_set: FrameSet) -> SceneObjects:
+        self.inputs[frame_set.sequence] = frame_set
         result = self.pipeline.process(frame_set)
         self.results[frame_set.sequence] = result
         return result

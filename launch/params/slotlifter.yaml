@@ -8,9 +8,10 @@
     render_size: 0  # square resolution masks and depth are rendered at; 0 = the pipeline's default [0, 1024]
     inference_threads: 0  # torch CPU threads for inference; 0 = torch's default (all cores) [0, 256]
     precision: auto  # network float type; auto = bfloat16 where the device has it natively, else float32; one of ['auto', 'float32', 'bfloat16']
-    cloud_depth: measured  # object clouds from the cameras' own depth images where they send one, else the rendered depth; one of ['measured', 'rendered']
+    use_measured_depth: true  # where a camera sends depth: clouds from it, and its table pixels are background
     image_topic: '{camera}/image_raw'  # input image topic template (sensor_msgs/Image)
     camera_info_topic: '{camera}/camera_info'  # input CameraInfo topic template; overrides the rig's intrinsics
+    depth_topic: ''  # input depth topic template (sensor_msgs/Image 16UC1 mm or 32FC1 m, registered to the colour image); empty = none
     objects_topic: slotlifter/objects  # slotlifter_msgs/SlotObjectArray output
     cloud_topic: slotlifter/cloud  # sensor_msgs/PointCloud2 of all objects
     labels_topic: slotlifter/labels/{camera}  # per-camera label image (0 = background, else track id)

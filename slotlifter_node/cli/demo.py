@@ -47,13 +47,14 @@ def run(args) -> int:
     # The sync declares a camera missing once it is camera_timeout_s behind the others by stamps;
     # at the demo's slow frame rate that must span a few frame periods, or every frame set after
     # the first would be emitted as soon as its first cameras arrived.
-    params = NodeParams(checkpoint=str(args.checkpoint), camera_timeout_s=3.0 / args.rate)
+    # The simulated cameras are RGB-D, as an OAK with stereo depth is: the node takes their depth.
+    params = NodeParams(checkpoint=str(args.checkpoint), camera_timeout_s=3.0 / args.rate, depth_topic="{camera}/depth/image_rect")
     try:
         rig, pipeline = load_node(params)
     except NodeSetupError as error:
         print(f"slotlifter demo: {error}", file=sys.stderr)
         return 2
-    live = LiveSimRig(rig, LiveRigConfig(rate_hz=args.rate, width=args.width, seed=args.seed, with_depth=False))
+    live = LiveSimRig(rig, LiveRigConfig(rate_hz=args.rate, width=args.width, seed=args.seed, with_depth=True))
     bus = InProcessTransport()
     sink = FoxgloveSink(args.out / "demo.mcap", port=args.foxglove_port)
     node = NodeRunner(params, live.rig, pipeline, bus, extra_outputs=(sink,))

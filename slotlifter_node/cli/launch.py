@@ -238,7 +238,8 @@ def publish_sim_rig(settings: RigSettings, params, transport) -> None:
     from slotlifter_sim.live import LiveRigConfig, LiveSimRig
 
     rig = load_node_rig(params)
-    live = LiveSimRig(rig, LiveRigConfig(rate_hz=settings.rate_hz, width=settings.width, seed=settings.seed, with_depth=False))
+    with_depth = bool(params.depth_topic)  # an RGB-D rig when the node listens for depth
+    live = LiveSimRig(rig, LiveRigConfig(rate_hz=settings.rate_hz, width=settings.width, seed=settings.seed, with_depth=with_depth))
     publisher = FrameSetPublisher(transport, params, live.rig.cameras)
     frame_sets = itertools.islice(live, settings.frame_sets) if settings.frame_sets else iter(live)
     for frame_set in tqdm(frame_sets, total=settings.frame_sets or None, desc="sim rig", unit="frame set"):

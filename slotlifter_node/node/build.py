@@ -56,7 +56,7 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
         model, preset, _ = load_checkpoint(checkpoint, params.device)
     except CheckpointError as error:
         raise NodeSetupError(f"parameter 'checkpoint': {error}") from None
-    config = PerceptionConfig(precision=params.precision, cloud_depth=params.cloud_depth)
+    config = PerceptionConfig(precision=params.precision, use_measured_depth=params.use_measured_depth)
     if params.render_size:
         config = dataclasses.replace(config, render_size=(params.render_size,) * 2)
     return Perception(model, preset, config, rig)

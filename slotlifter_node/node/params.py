@@ -43,11 +43,11 @@ class NodeParams:
     inference_threads: int = param(0, "torch CPU threads for inference; 0 = torch's default (all cores)", low=0, high=256)
     precision: str = param("auto", "network float type; auto = bfloat16 where the device has it natively, else float32",
                            choices=("auto", "float32", "bfloat16"))
-    cloud_depth: str = param("measured", "object clouds from the cameras' own depth images where they send one, else the rendered depth",
-                             choices=("measured", "rendered"))
+    use_measured_depth: bool = param(True, "where a camera sends depth: clouds from it, and its table pixels are background")
     # topics (relative names; `{camera}` = camera name)
     image_topic: str = param("{camera}/image_raw", "input image topic template (sensor_msgs/Image)")
     camera_info_topic: str = param("{camera}/camera_info", "input CameraInfo topic template; overrides the rig's intrinsics")
+    depth_topic: str = param("", "input depth topic template (sensor_msgs/Image 16UC1 mm or 32FC1 m, registered to the colour image); empty = none")
     objects_topic: str = param("slotlifter/objects", "slotlifter_msgs/SlotObjectArray output")
     cloud_topic: str = param("slotlifter/cloud", "sensor_msgs/PointCloud2 of all objects")
     labels_topic: str = param("slotlifter/labels/{camera}", "per-camera label image (0 = background, else track id)")

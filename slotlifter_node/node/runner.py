@@ -5,15 +5,22 @@ every result as SlotObjectArray, PointCloud2, one label Image per camera, Detect
 MarkerArray, plus periodic diagnostics. Outputs may also go to extra transports (the Foxglove
 sink); a type a transport cannot carry is skipped there with one warning.
 
+With `depth_topic` set it also takes each camera's registered depth image: a depth image
+arriving before the colour image of the same stamp (within `sync_slop_s`) goes with it; a colour
+image whose depth has not arrived goes without (the pipeline then uses its rendered depth).
+
 `FrameSetPublisher` is the other end: what a camera driver publishes, used by the simulated rig.
 """
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
 import time
 from typing import Any, Callable
+
+import numpy as np
 
 from slotlifter_node import messages, ros_codecs
 from slotlifter_node.frames import FrameSet, SceneObjects
@@ -72,9 +79,13 @@ class NodeRunner:
         self._labels = {camera.name: _Outputs(outputs, params.labels_topic.format(camera=camera.name), messages.IMAGE, qos)
                         for camera in self.cameras}
         self._diagnostics = _Outputs(outputs, params.diagnostics_topic, messages.DIAGNOSTIC_ARRAY, qos)
+        self._depths = {camera.name: _DepthBuffer(params.sync_queue_size, int(params.sync_slop_s * 1e9)) for camera in self.cameras}
         for camera in self.cameras:
             transport.subscribe(params.image_topic.format(camera=camera.name), messages.IMAGE, image_qos(params),
                                 self._image_callback(camera.name))
+            if params.depth_topic:
+                transport.subscribe(params.depth_topic.format(camera=camera.name), messages.IMAGE, image_qos(params),
+                                    self._depth_callback(camera.name))
             transport.subscribe(params.camera_info_topic.format(camera=camera.name), messages.CAMERA_INFO, image_qos(params),
                                 self._camera_info_callback(camera))
         self._stopping = threading.Event()
@@ -97,8 +108,19 @@ class NodeRunner:
             except ros_codecs.RosDecodeError as error:
                 log.warning("%s", error)
                 return
-            self.core.on_image(camera_name, rgb, messages.stamp_ns(message.header))
+            stamp_ns = messages.stamp_ns(message.header)
+            self.core.on_image(camera_name, rgb, stamp_ns, self._depths[camera_name].take(stamp_ns))
         return on_image
+
+    def _depth_callback(self, camera_name: str) -> Callable[[Any], None]:
+        def on_depth(message: Any) -> None:
+            try:
+                depth = ros_codecs.image_to_depth(message, f"camera {camera_name!r} depth")
+            except ros_codecs.RosDecodeError as error:
+                log.warning("%s", error)
+                return
+            self._depths[camera_name].add(messages.stamp_ns(message.header), depth)
+        return on_depth
 
     def _camera_info_callback(self, rig_camera: Camera) -> Callable[[Any], None]:
         def on_camera_info(message: Any) -> None:
@@ -128,6 +150,32 @@ class NodeRunner:
         self._diagnostics.publish(messages.diagnostic_array(self.core.diagnostics(), time.time_ns(), self.node_name))
 
 
+class _DepthBuffer:
+    """One camera's latest depth images, waiting for the colour image of their stamp."""
+
+    def __init__(self, size: int, slop_ns: int) -> None:
+        self._waiting: collections.deque[tuple[int, np.ndarray]] = collections.deque(maxlen=size)
+        self._slop_ns = slop_ns
+        self._lock = threading.Lock()  # depth and colour callbacks may run on different threads
+
+    def add(self, stamp_ns: int, depth: np.ndarray) -> None:
+        with self._lock:
+            self._waiting.append((stamp_ns, depth))
+
+    def take(self, stamp_ns: int) -> np.ndarray | None:
+        """The depth image closest to stamp_ns within the slop (older ones are dropped), or None."""
+        with self._lock:
+            if not self._waiting:
+                return None
+            offset, closest = min((abs(stamp - stamp_ns), index) for index, (stamp, _) in enumerate(self._waiting))
+            if offset > self._slop_ns:
+                return None
+            depth = self._waiting[closest][1]
+            for _ in range(closest + 1):
+                self._waiting.popleft()
+            return depth
+
+
 class FrameSetPublisher:
     """Publishes frame sets as camera drivers do: per camera an rgb8 Image and its CameraInfo."""
 
@@ -136,8 +184,12 @@ class FrameSetPublisher:
         self._images = {c.name: transport.advertise(params.image_topic.format(camera=c.name), messages.IMAGE, qos) for c in cameras}
         self._infos = {c.name: transport.advertise(params.camera_info_topic.format(camera=c.name), messages.CAMERA_INFO, qos)
                        for c in cameras}
+        self._depths = ({c.name: transport.advertise(params.depth_topic.format(camera=c.name), messages.IMAGE, qos) for c in cameras}
+                        if params.depth_topic else {})
 
     def publish(self, frame_set: FrameSet) -> None:
         for name, frame in frame_set.frames.items():
             self._infos[name].publish(messages.camera_info(frame.camera, frame.stamp_ns))
+            if name in self._depths and frame.depth is not None:  # before the image, so that it can go with it
+                self._depths[name].publish(messages.depth_image(frame.depth, frame.stamp_ns, name))
             self._images[name].publish(messages.camera_image(frame))

@@ -29,8 +29,8 @@ from slotlifter_node.perception.clouds import (
     fit_plane,
     object_result,
     points_along_rays,
-    points_from_z_depth,
 )
+from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
 from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
 from slotlifter_node.perception.rendering import (
@@ -44,8 +44,6 @@ from slotlifter_node.perception.rendering import (
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
 from slotlifter_node.types import SourceViews
-
-CLOUD_DEPTHS = ("measured", "rendered")
 
 
 @dataclass(frozen=True)
@@ -81,12 +79,13 @@ class PerceptionConfig:
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
     1.8x faster (1.63 s against 2.87 s) and labels 99.9 % of pixels as float32 does."""
-    cloud_depth: str = "measured"
-    """Where object clouds take their depth from: "measured" back-projects a camera's own depth
-    image (RGB-D cameras, the simulator) inside the slot's mask at the camera's native resolution,
-    and uses the rendered depth for cameras that deliver none; "rendered" always uses the model's
-    depth. On 12 held-out simulated scenes measured depth raises F@1cm from 0.29 to PLACEHOLDER
-    (benchmarks/results/perception_quality.md); simulated depth has no sensor noise."""
+    use_measured_depth: bool = True
+    """Where a camera delivers a depth image (RGB-D cameras, the simulator; `perception.depth`):
+    object clouds are back-projected from it inside the masks, and pixels on the table plane
+    (within `cloud.plane_distance` of a RANSAC fit to the background's points) are background
+    whatever the model says. Cameras without depth, and False, use the model's own (rendered)
+    depth. On 12 held-out simulated scenes: PLACEHOLDER (benchmarks/results/perception_quality.md;
+    simulated depth has no sensor noise)."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
@@ -102,8 +101,6 @@ class PerceptionConfig:
                 raise ValueError(f"PerceptionConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
         if self.min_pixels < 1 or self.chunk_size < 1 or self.box_margin < 0:
             raise ValueError("PerceptionConfig: min_pixels and chunk_size must be >= 1, box_margin >= 0")
-        if self.cloud_depth not in CLOUD_DEPTHS:
-            raise ValueError(f"PerceptionConfig.cloud_depth must be one of {CLOUD_DEPTHS}, got {self.cloud_depth!r}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"PerceptionConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
 
@@ -214,8 +211,10 @@ class Perception:
     def _postprocess(
         self, views: list[PreparedView], renders: list[ViewRender], frame_set: FrameSet
     ) -> tuple[tuple[ObjectResult, ...], ObjectResult | None, dict[str, np.ndarray]]:
-        depths = [frame_set.frames[view.name].depth for view in views]
-        evidence = [_SlotEvidence.of(view, render, depth, self.config) for view, render, depth in zip(views, renders, depths)]
+        evidence = [_SlotEvidence.of(view, render, self._measured(view, frame_set), self.config) for view, render in zip(views, renders)]
+        table = self._table_plane(evidence)
+        if table is not None:
+            evidence = [e.without_table(table, self.config.cloud.plane_distance) for e in evidence]
         num_slots = renders[0].slot_probs.shape[-1]
         pixel_counts = sum(np.bincount(e.render_labels.ravel(), minlength=num_slots) for e in evidence)
         candidates = [slot for slot in range(1, num_slots) if pixel_counts[slot] >= self.config.min_pixels]
@@ -227,6 +226,17 @@ class Perception:
             for track_id, slot in zip(track_ids, kept)
         )
         return objects, self._background(evidence), _label_images(evidence, objects)
+
+    def _measured(self, view: PreparedView, frame_set: FrameSet) -> MeasuredDepth | None:
+        depth = frame_set.frames[view.name].depth
+        return measure(view, depth) if depth is not None and self.config.use_measured_depth else None
+
+    def _table_plane(self, evidence: list["_SlotEvidence"]) -> np.ndarray | None:
+        """(4,) the plane of the background's measured points, None without measured depth or a plane."""
+        measured = [e.cloud_points.cloud.select(e.cloud_points.labels == 0) for e in evidence if e.measured is not None]
+        cloud = clean_cloud(Cloud.concatenate(measured), self.config.cloud)
+        fit = fit_plane(cloud.points, self.config.cloud)
+        return fit.plane if len(cloud) >= 3 and fit.inlier_ratio >= self.config.plane_inlier_ratio else None
 
     def _background(self, evidence: list["_SlotEvidence"]) -> ObjectResult | None:
         """Slot 0 is the table by the locality constraint; publish it only if it is a plane."""
@@ -246,10 +256,11 @@ def _fine_pass_model(model, sampling: SurfaceSampling | None):
 
 @dataclass(frozen=True, eq=False)
 class _SlotEvidence:
-    """One camera's rendered evidence, prepared once and shared by every slot.
+    """One camera's evidence, prepared once and shared by every slot.
 
     render_labels: (h, w) argmax slot; label_probs: (h, w, K); native_labels: (H, W) argmax slot
-    at the camera's native resolution; cloud_points: the points this camera can give the clouds.
+    at the camera's native resolution; cloud_points: the points this camera gives the clouds;
+    measured: its back-projected depth image, if it has one and the config uses it.
     """
 
     name: str
@@ -257,21 +268,35 @@ class _SlotEvidence:
     label_probs: np.ndarray
     native_labels: np.ndarray
     cloud_points: "_LabelledPoints"
+    measured: MeasuredDepth | None
 
     @staticmethod
-    def of(view: PreparedView, render: ViewRender, depth: np.ndarray | None, config: PerceptionConfig) -> "_SlotEvidence":
-        """depth: the frame's own (H', W') metric z-depth, or None."""
+    def of(view: PreparedView, render: ViewRender, measured: MeasuredDepth | None, config: PerceptionConfig) -> "_SlotEvidence":
         probs = label_probabilities(render)
         native_probs = native_label_probabilities(probs, render.camera, view.native)
-        native_labels = native_probs.argmax(axis=-1)
-        if depth is not None and config.cloud_depth == "measured":
-            cloud_points = _measured_points(view, render, probs, native_probs, depth, config)
-        else:
+        if measured is None:
             cloud_points = _rendered_points(view, render, probs, config)
-        return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_labels, cloud_points)
+        else:
+            same_size = (measured.camera.height, measured.camera.width) == native_probs.shape[:2]
+            depth_probs = native_probs if same_size else native_label_probabilities(probs, render.camera, measured.camera)
+            cloud_points = _measured_points(measured, depth_probs, config)
+        return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_probs.argmax(axis=-1), cloud_points, measured)
 
     def cloud(self, slot: int) -> Cloud:
         return self.cloud_points.cloud.select(self.cloud_points.labels == slot)
+
+    def without_table(self, plane: np.ndarray, distance: float) -> "_SlotEvidence":
+        """Measured pixels on the table plane (4,) relabelled background, in the masks and the clouds."""
+        if self.measured is None:
+            return self
+        on_table = nearest_resized(self.measured.on_plane(plane, distance), *self.native_labels.shape)
+        cloud = self.cloud_points.cloud
+        cloud_on_table = np.abs(cloud.points @ plane[:3] + plane[3]) < distance
+        return dataclasses.replace(
+            self,
+            native_labels=np.where(on_table, 0, self.native_labels),
+            cloud_points=_LabelledPoints(cloud, np.where(cloud_on_table, 0, self.cloud_points.labels)),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -298,37 +323,20 @@ def _rendered_points(view: PreparedView, render: ViewRender, probs: np.ndarray, 
     return _LabelledPoints(Cloud(points, colors, confidence), labels[keep])
 
 
-def _measured_points(
-    view: PreparedView, render: ViewRender, probs: np.ndarray, native_probs: np.ndarray, depth: np.ndarray, config: PerceptionConfig
-) -> _LabelledPoints:
-    """Pixels of a measured (H', W') depth image, back-projected along their own rays.
-
-    Each is labelled by the label probabilities at its pixel: native_probs (H, W, K) when the
-    depth image has the image's size, else `probs` (h, w, K) of the render resampled to it. It
-    counts if its label's probability passes `slot_prob_threshold`, which is also its confidence.
-    """
-    depth_camera = view.native.resized(depth.shape[1], depth.shape[0])
-    if depth.shape != native_probs.shape[:2]:
-        native_probs = native_label_probabilities(probs, render.camera, depth_camera)
-    points, valid = points_from_z_depth(depth_camera, depth)
-    labels = native_probs.argmax(axis=-1).ravel()
-    label_prob = _at_labels(native_probs, labels)
-    keep = valid & (label_prob >= config.slot_prob_threshold)
-    colors = _nearest_resized(view.native_image, *depth.shape).reshape(-1, 3)[keep]
-    return _LabelledPoints(Cloud(points[keep], colors, label_prob[keep].astype(np.float32)), labels[keep])
+def _measured_points(measured: MeasuredDepth, probs: np.ndarray, config: PerceptionConfig) -> _LabelledPoints:
+    """Measured pixels labelled by the label probabilities probs (h', w', K) at the depth image's
+    pixels; one counts if its label's probability passes `slot_prob_threshold`, which is also its
+    confidence."""
+    labels = probs.argmax(axis=-1).ravel()
+    label_prob = _at_labels(probs, labels)
+    keep = measured.valid & (label_prob >= config.slot_prob_threshold)
+    cloud = Cloud(measured.points[keep], measured.colors[keep], label_prob[keep].astype(np.float32))
+    return _LabelledPoints(cloud, labels[keep])
 
 
 def _at_labels(values: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """values (..., K) per pixel and slot, labels (N,) flat -> (N,) each pixel's value for its label."""
     return np.take_along_axis(values.reshape(len(labels), -1), labels[:, None], axis=1)[:, 0]
-
-
-def _nearest_resized(image: np.ndarray, height: int, width: int) -> np.ndarray:
-    """(H', W', ...) -> (height, width, ...), each pixel taking the source pixel under its centre
-    (cv2's INTER_NEAREST is not centre-aligned: it shifts the image when shrinking)."""
-    rows = ((np.arange(height) + 0.5) * image.shape[0] / height).astype(int)
-    cols = ((np.arange(width) + 0.5) * image.shape[1] / width).astype(int)
-    return image[rows[:, None], cols]
 
 
 def _slot_cloud(slot: int, evidence: list[_SlotEvidence]) -> Cloud:

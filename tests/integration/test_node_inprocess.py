@@ -116,3 +116,22 @@ def test_diagnostics_report_the_counts(run):
     assert int(values["frame_sets_in"]) == len(frame_sets)
     assert int(values["results_out"]) + int(values["dropped"]) == len(frame_sets)
     assert status.name == "slotlifter_node: perception"
+
+
+def test_depth_images_go_with_the_colour_images_of_their_stamp():
+    frame_sets, live = node_support.live_frame_sets(2, seed=2, with_depth=True)
+    params = node_support.node_params(depth_topic="{camera}/depth/image_rect")
+    bus = InProcessTransport()
+    recording = node_support.RecordingPipeline(node_support.tiny_pipeline(live.rig))
+    node = NodeRunner(params, live.rig, recording, bus)
+    node.start()
+    publisher = FrameSetPublisher(bus, params, live.rig.cameras)
+    for frame_set in frame_sets:
+        publisher.publish(frame_set)
+    assert node.core.wait_idle(120)
+    node.stop()
+    assert sorted(recording.inputs) == [fs.sequence for fs in frame_sets]
+    for sent in frame_sets:
+        received = recording.inputs[sent.sequence]
+        for name, frame in sent.frames.items():
+            np.testing.assert_array_equal(received.frames[name].depth, frame.depth)  # 32FC1: exact, NaN where no surface

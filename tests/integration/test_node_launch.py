@@ -121,7 +121,7 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
     from slotlifter_node.node.build import load_pipeline
 
     rig = load_rig(REPO / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
-    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", cloud_depth="rendered"), rig)
+    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", use_measured_depth=False), rig)
     assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
-    assert perception.config.cloud_depth == "rendered"
+    assert not perception.config.use_measured_depth
     assert str(perception.compute_dtype) == "torch.float32"

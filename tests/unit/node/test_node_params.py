@@ -68,9 +68,3 @@ def test_the_precision_choices_are_the_pipelines():
     precision = next(spec for spec in dataclasses.fields(NodeParams) if spec.name == "precision")
     assert precision.metadata["choices"] == PRECISIONS
 
-
-def test_the_cloud_depth_choices_are_the_pipelines():
-    from slotlifter_node.perception.pipeline import CLOUD_DEPTHS
-
-    cloud_depth = next(spec for spec in dataclasses.fields(NodeParams) if spec.name == "cloud_depth")
-    assert cloud_depth.metadata["choices"] == CLOUD_DEPTHS

@@ -46,19 +46,18 @@ def scene():
 
 
 @pytest.mark.parametrize(
-    "sampling, cloud_depth, drop_depth",
-    [(None, "rendered", ()), (SurfaceSampling(8, background_skip=0.9), "rendered", ()), (None, "measured", ()),
-     (None, "measured", ("cam0", "cam2"))],
+    "sampling, measured_depth, drop_depth",
+    [(None, False, ()), (SurfaceSampling(8, background_skip=0.9), False, ()), (None, True, ()), (None, True, ("cam0", "cam2"))],
     ids=["one pass", "fast two-pass", "measured depth", "measured depth, two cameras without"],
 )
-def test_clouds_land_on_the_true_surfaces(scene, sampling, cloud_depth, drop_depth):
+def test_clouds_land_on_the_true_surfaces(scene, sampling, measured_depth, drop_depth):
     """Also with the table filled in from the coarse pass (its points must stay on the table), and
     with measured depth, where cameras that deliver none fall back to the rendered depth."""
     model, cameras = scene
     frames, truth = frame_set(SEPARATED, cameras)
     for name in drop_depth:
         frames = broken(frames, name, depth=None)
-    config = PerceptionConfig(surface_sampling=sampling, cloud_depth=cloud_depth)
+    config = PerceptionConfig(surface_sampling=sampling, use_measured_depth=measured_depth)
     result = Perception(model, PRESET, config, SCENE_BOX).process(frames)
 
     matched = match_objects(result, truth)
@@ -76,6 +75,26 @@ def test_clouds_land_on_the_true_surfaces(scene, sampling, cloud_depth, drop_dep
     assert result.background is not None and result.background.track_id == 0
     assert np.abs(result.background.points[:, 2]).max() < 0.002
     assert set(result.timings) == {"encode", "render", "postprocess"}
+
+
+def mean_mask_iou(result, truth: dict[str, np.ndarray]) -> float:
+    matched = match_objects(result, truth)
+    return float(np.mean([(m & (truth[n] == i)).sum() / (m | (truth[n] == i)).sum() for i, obj in matched.items() for n, m in obj.masks.items()]))
+
+
+def test_measured_depth_takes_the_table_out_of_masks_that_bleed_onto_it():
+    """The double's masks are those of spheres 1.5 cm too large; depth says where the table is."""
+    cameras = ring_cameras(96)
+    frames, truth = frame_set(SEPARATED, cameras)
+    model = KnownSceneModel(tuple(dataclasses.replace(s, radius=s.radius + 0.015) for s in SEPARATED))
+    bleeding = Perception(model, PRESET, PerceptionConfig(use_measured_depth=False), SCENE_BOX).process(frames)
+    refined = Perception(model, PRESET, PerceptionConfig(), SCENE_BOX).process(frames)
+
+    assert mean_mask_iou(bleeding, truth) < 0.6 and mean_mask_iou(refined, truth) > 0.85
+    for index, obj in match_objects(refined, truth).items():
+        assert np.percentile(surface_error(obj.points, SEPARATED[index - 1]), 95) < 0.002
+    assert refined.background is not None and np.abs(refined.background.points[:, 2]).max() < 0.002
+    assert all((labels[truth[name] == 0] == 0).mean() > 0.99 for name, labels in refined.labels.items())
 
 
 def test_native_masks_match_the_truth_and_labels_carry_track_ids(scene):
@@ -203,8 +222,6 @@ def test_config_rejects_bad_values():
         PerceptionConfig(render_size=(0, 64))
     with pytest.raises(ValueError, match="precision must be one of"):
         PerceptionConfig(precision="half")
-    with pytest.raises(ValueError, match="cloud_depth must be one of"):
-        PerceptionConfig(cloud_depth="stereo")
 
 
 def test_slots_with_too_few_pixels_are_not_published(scene):

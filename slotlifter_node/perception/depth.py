@@ -1,0 +1,54 @@
+"""Measured depth: what a camera's own depth image (RGB-D cameras, the simulator) adds to the masks.
+
+The model segments the RGB images. Where a camera also delivers depth, its pixels give exact
+points along their own rays (the rendered depth is coarse: 13 mm Chamfer on the benchmark), and
+they show where the table is: the model's masks bleed onto the table around the objects, and a
+pixel whose measured point lies on the table plane is background whatever the masks say.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.perception.clouds import points_from_z_depth
+from slotlifter_node.perception.inputs import PreparedView
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredDepth:
+    """One camera's depth image, back-projected.
+
+    camera: the camera at the depth image's size (h', w'); points: (h'*w', 3) world metres;
+    valid: (h'*w',) bool, pixels with a measurement; colors: (h'*w', 3) uint8 RGB at each pixel.
+    """
+
+    camera: Camera
+    points: np.ndarray
+    valid: np.ndarray
+    colors: np.ndarray
+
+    def on_plane(self, plane: np.ndarray, distance: float) -> np.ndarray:
+        """(h', w') bool: measured pixels within `distance` metres of plane (4,) a, b, c, d."""
+        near = np.abs(self.points @ plane[:3] + plane[3]) < distance
+        return (near & self.valid).reshape(self.camera.height, self.camera.width)
+
+
+def measure(view: PreparedView, depth: np.ndarray) -> MeasuredDepth:
+    """view: the camera and its native image; depth (h', w') metric z-depth, NaN or 0 = none, of
+    any size (an OAK's stereo depth need not match its colour image)."""
+    camera = view.native.resized(depth.shape[1], depth.shape[0])
+    points, valid = points_from_z_depth(camera, depth)
+    colors = nearest_resized(view.native_image, *depth.shape).reshape(-1, 3)
+    return MeasuredDepth(camera, points, valid, colors)
+
+
+def nearest_resized(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """(H, W, ...) -> (height, width, ...), each pixel taking the source pixel under its centre:
+    nearest, because blending depths or labels across an object's edge invents values, and centre-
+    aligned, because cv2's INTER_NEAREST shifts the image by up to a source pixel when shrinking."""
+    rows = ((np.arange(height) + 0.5) * image.shape[0] / height).astype(int)
+    cols = ((np.arange(width) + 0.5) * image.shape[1] / width).astype(int)
+    return image[rows[:, None], cols]
