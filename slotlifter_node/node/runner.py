@@ -102,25 +102,12 @@ class NodeRunner:
             self._diagnostics_thread.join()
 
     def _image_callback(self, camera_name: str) -> Callable[[Any], None]:
-        def on_image(message: Any) -> None:
-            try:
-                rgb = ros_codecs.image_to_rgb(message, f"camera {camera_name!r} image")
-            except ros_codecs.RosDecodeError as error:
-                log.warning("%s", error)
-                return
-            stamp_ns = messages.stamp_ns(message.header)
+        def deliver(rgb: np.ndarray, stamp_ns: int) -> None:
             self.core.on_image(camera_name, rgb, stamp_ns, self._depths[camera_name].take(stamp_ns))
-        return on_image
+        return _decoding(ros_codecs.image_to_rgb, f"camera {camera_name!r} image", deliver)
 
     def _depth_callback(self, camera_name: str) -> Callable[[Any], None]:
-        def on_depth(message: Any) -> None:
-            try:
-                depth = ros_codecs.image_to_depth(message, f"camera {camera_name!r} depth")
-            except ros_codecs.RosDecodeError as error:
-                log.warning("%s", error)
-                return
-            self._depths[camera_name].add(messages.stamp_ns(message.header), depth)
-        return on_depth
+        return _decoding(ros_codecs.image_to_depth, f"camera {camera_name!r} depth", self._depths[camera_name].add)
 
     def _camera_info_callback(self, rig_camera: Camera) -> Callable[[Any], None]:
         def on_camera_info(message: Any) -> None:
@@ -150,6 +137,18 @@ class NodeRunner:
         self._diagnostics.publish(messages.diagnostic_array(self.core.diagnostics(), time.time_ns(), self.node_name))
 
 
+def _decoding(decode: Callable[[Any, str], np.ndarray], where: str, deliver: Callable[[np.ndarray, int], None]) -> Callable[[Any], None]:
+    """A subscription callback: decode an Image, hand it on with its stamp; a bad one is logged and skipped."""
+    def callback(message: Any) -> None:
+        try:
+            pixels = decode(message, where)
+        except ros_codecs.RosDecodeError as error:
+            log.warning("%s", error)
+            return
+        deliver(pixels, messages.stamp_ns(message.header))
+    return callback
+
+
 class _DepthBuffer:
     """One camera's latest depth images, waiting for the colour image of their stamp."""
 
@@ -158,7 +157,7 @@ class _DepthBuffer:
         self._slop_ns = slop_ns
         self._lock = threading.Lock()  # depth and colour callbacks may run on different threads
 
-    def add(self, stamp_ns: int, depth: np.ndarray) -> None:
+    def add(self, depth: np.ndarray, stamp_ns: int) -> None:
         with self._lock:
             self._waiting.append((stamp_ns, depth))
 

@@ -8,7 +8,7 @@ from slotlifter_node.node.runner import _DepthBuffer
 def test_a_colour_image_takes_the_depth_of_its_stamp_and_drops_older_ones():
     buffer = _DepthBuffer(size=4, slop_ns=10)
     for stamp in (100, 200, 300):
-        buffer.add(stamp, np.full((2, 2), stamp, np.float32))
+        buffer.add(np.full((2, 2), stamp, np.float32), stamp)
     assert buffer.take(205)[0, 0] == 200
     assert buffer.take(105) is None  # dropped: older than the one just taken
     assert buffer.take(300)[0, 0] == 300
@@ -17,7 +17,7 @@ def test_a_colour_image_takes_the_depth_of_its_stamp_and_drops_older_ones():
 
 def test_no_depth_within_the_slop_means_none_and_keeps_the_buffer():
     buffer = _DepthBuffer(size=2, slop_ns=10)
-    buffer.add(100, np.zeros((2, 2), np.float32))
+    buffer.add(np.zeros((2, 2), np.float32), 100)
     assert buffer.take(150) is None
     assert buffer.take(95) is not None
 
@@ -25,5 +25,5 @@ def test_no_depth_within_the_slop_means_none_and_keeps_the_buffer():
 def test_the_buffer_keeps_only_the_newest_depth_images():
     buffer = _DepthBuffer(size=2, slop_ns=0)
     for stamp in (1, 2, 3):
-        buffer.add(stamp, np.zeros((1, 1), np.float32))
+        buffer.add(np.zeros((1, 1), np.float32), stamp)
     assert buffer.take(1) is None and buffer.take(2) is not None
