@@ -29,6 +29,7 @@ from slotlifter_node.perception.clouds import (
     fit_plane,
     object_result,
     points_along_rays,
+    voxel_groups,
 )
 from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
@@ -233,10 +234,12 @@ class Perception:
 
     def _table_plane(self, evidence: list["_SlotEvidence"]) -> np.ndarray | None:
         """(4,) the plane of the background's measured points, None without measured depth or a plane."""
-        measured = [e.cloud_points.cloud.select(e.cloud_points.labels == 0) for e in evidence if e.measured is not None]
-        cloud = clean_cloud(Cloud.concatenate(measured), self.config.cloud)
-        fit = fit_plane(cloud.points, self.config.cloud)
-        return fit.plane if len(cloud) >= 3 and fit.inlier_ratio >= self.config.plane_inlier_ratio else None
+        measured = [e.cloud(0).points for e in evidence if e.measured is not None]
+        if not measured or sum(map(len, measured)) < 3:
+            return None
+        voxels, _ = voxel_groups(np.concatenate(measured), self.config.cloud.voxel_size)  # RANSAC needs no outlier removal
+        fit = fit_plane(voxels, self.config.cloud)
+        return fit.plane if fit.inlier_ratio >= self.config.plane_inlier_ratio else None
 
     def _background(self, evidence: list["_SlotEvidence"]) -> ObjectResult | None:
         """Slot 0 is the table by the locality constraint; publish it only if it is a plane."""
