@@ -270,7 +270,7 @@ class ReplaySummary:
             f"frame sets found: {self.found}" + (f" ({self.already_done} already in the output)" if self.already_done else ""),
             f"  processed: {self.processed}",
             *(f"  dropped, {reason.value}: {self.dropped(reason)}" for reason in DropReason),
-            f"objects per frame set: " + (f"mean {np.mean(counts):.2f}, min {min(counts)}, max {max(counts)}" if counts else "-"),
+            "objects per frame set: " + (f"mean {np.mean(counts):.2f}, min {min(counts)}, max {max(counts)}" if counts else "-"),
             f"time: {self.total_s:.1f} s, of which pipeline {self.pipeline_s:.1f} s and rate waiting {self.waiting_s:.1f} s",
         ]
         drops = [r for r in self.records if r.dropped is not None]

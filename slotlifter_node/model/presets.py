@@ -15,7 +15,6 @@ from typing import Any, Literal
 
 from slotlifter_node.config import DataConfig, Preset, TrainConfig
 from slotlifter_node.model.config import (
-    DecoderConfig,
     EncoderConfig,
     LiftingConfig,
     ModelConfig,

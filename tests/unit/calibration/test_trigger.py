@@ -7,7 +7,6 @@ import queue
 import time
 import tty
 
-import serial
 
 from slotlifter_calibration.trigger import (
     TriggerClock, TriggerLineParser, TriggerPulse, TriggerReader, checksum, format_pulse_line,
