@@ -97,17 +97,21 @@ def points_from_z_depth(camera: Camera, depth: np.ndarray) -> tuple[np.ndarray, 
 
 
 def voxel_groups(points: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
-    """open3d voxel down-sampling that also says which voxel each input point went to.
+    """Voxel down-sampling that also says which voxel each input point went to.
 
-    points: (N, 3). Returns voxel centroids (M, 3) and voxel_of_point (N,) int in [0, M).
+    points: (N, 3). Returns voxel centroids (M, 3) and voxel_of_point (N,) int in [0, M). The
+    same voxels and centroids as open3d's `voxel_down_sample` (a test checks it), in numpy,
+    because reading open3d's per-voxel trace back into Python cost 0.05 s per 10^5 points.
     """
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    lower, upper = points.min(axis=0) - voxel_size, points.max(axis=0) + voxel_size
-    down, _, trace = cloud.voxel_down_sample_and_trace(voxel_size, lower, upper)
-    voxel_of_point = np.empty(len(points), dtype=np.int64)
-    for voxel, members in enumerate(trace):
-        voxel_of_point[np.asarray(members)] = voxel
-    return np.asarray(down.points), voxel_of_point
+    if len(points) == 0:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    cells = np.floor((points - (points.min(axis=0) - voxel_size)) / voxel_size).astype(np.int64)
+    extent = cells.max(axis=0) + 1
+    keys = (cells[:, 0] * extent[1] + cells[:, 1]) * extent[2] + cells[:, 2]  # one integer per voxel
+    _, voxel_of_point = np.unique(keys, return_inverse=True)
+    counts = np.bincount(voxel_of_point).astype(np.float64)
+    centroids = np.stack([np.bincount(voxel_of_point, points[:, axis]) for axis in range(3)], axis=1) / counts[:, None]
+    return centroids, voxel_of_point
 
 
 def clean_cloud(cloud: Cloud, config: CloudConfig) -> Cloud:

@@ -48,3 +48,16 @@ def test_frames_without_depth_are_refused():
     no_depth = FrameSet({**frames.frames, "cam1": dataclasses.replace(frames.frames["cam1"], depth=None)}, frames.expected_cameras, 0, 0)
     with pytest.raises(PerceptionInputError, match="cam1"):
         ClusteringBaseline(BaselineConfig(), SCENE_BOX).process(no_depth)
+
+
+def test_voxel_groups_match_open3ds_voxel_down_sampling():
+    from slotlifter_node.perception.clouds import voxel_groups
+
+    points = np.random.default_rng(0).uniform(-0.1, 0.2, size=(5000, 3))
+    centroids, voxel_of_point = voxel_groups(points, 0.01)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    expected = np.asarray(cloud.voxel_down_sample_and_trace(0.01, points.min(axis=0) - 0.01, points.max(axis=0) + 0.01)[0].points)
+    by_rows = lambda array: array[np.lexsort(array.T)]  # noqa: E731
+    assert len(centroids) == len(expected)
+    np.testing.assert_allclose(by_rows(centroids), by_rows(expected), atol=1e-9)
+    np.testing.assert_allclose(centroids[voxel_of_point], points, atol=0.01 * np.sqrt(3))  # each point lies in its voxel
