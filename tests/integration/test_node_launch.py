@@ -124,4 +124,7 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
     perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", use_measured_depth=False), rig)
     assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
     assert not perception.config.use_measured_depth
+    assert perception.config.surface_sampling.fine_points is None
+    fast = load_pipeline(NodeParams(checkpoint=str(checkpoint), fine_points=8), rig)
+    assert fast.config.surface_sampling.fine_points == 8 and fast.config.surface_sampling.background_skip == 0.5
     assert str(perception.compute_dtype) == "torch.float32"
