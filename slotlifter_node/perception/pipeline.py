@@ -73,24 +73,28 @@ class PerceptionConfig:
     """Render in two passes: a coarse pass finds the table and the surfaces, then the full
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
-    The default skips the table only, with the masks of one pass
-    (12 held-out scenes: mask IoU 0.365 both; float32 render 2.87 s against 8.63 s). `fine_points`
-    8 is 2.9x faster again but its masks are worse (IoU 0.352; benchmarks/results/perception_quality.md)."""
+    The default skips the table only and keeps the labels of one pass (64x64, float32: render
+    2.48 s against 6.20 s). `fine_points` 8 renders 2.4x faster again (0.59 s against 1.45 s in
+    bfloat16). From RGB alone its masks are worse (mask IoU 0.352 against 0.365 in the session-4
+    run of the benchmark); with measured depth they are not (0.455 against 0.434)
+    (benchmarks/results/perception_quality.md)."""
     precision: str = "auto"
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
-    1.8x faster (1.63 s against 2.87 s) and labels 99.9 % of pixels as float32 does."""
+    1.7x faster (1.45 s against 2.48 s, 64x64 with the table skip) and labels at least 99.9 % of
+    pixels as float32 does."""
     use_measured_depth: bool = True
     """Where a camera delivers a depth image (RGB-D cameras, the simulator; `perception.depth`):
     object clouds are back-projected from it inside the masks, and pixels on the table plane
     (within `cloud.plane_distance` of a RANSAC fit to the background's points) are background
     whatever the model says. Cameras without depth, and False, use the model's own (rendered)
-    depth. On 12 held-out simulated scenes: PLACEHOLDER (benchmarks/results/perception_quality.md;
+    depth. On 12 held-out simulated scenes, against RGB only: mask IoU 0.434 / 0.365, overlap F
+    0.716 / 0.654, F@1cm 0.466 / 0.292, Chamfer 4.4 / 13.1 mm (benchmarks/results/perception_quality.md;
     simulated depth has no sensor noise)."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
-    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
-    switches against 2 without, and overlap F 0.25 against 0.75 (benchmarks/results/perception_quality.md)."""
+    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 16 id
+    switches against 2 without, and overlap F 0.44 against 0.79 (benchmarks/results/perception_quality.md)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
