@@ -101,7 +101,8 @@ def voxel_groups(points: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.
 
     points: (N, 3). Returns voxel centroids (M, 3) and voxel_of_point (N,) int in [0, M). The
     same voxels and centroids as open3d's `voxel_down_sample` (a test checks it), in numpy,
-    because reading open3d's per-voxel trace back into Python cost 0.05 s per 10^5 points.
+    because reading open3d's per-voxel trace back into Python took 0.19 s of a 0.29 s postprocess
+    (cProfile, one 4-camera 128x128 frame set with measured depth).
     """
     if len(points) == 0:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
