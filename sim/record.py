@@ -4,6 +4,8 @@ Topics (ROS conventions, as camera drivers and `ros2 bag record` leave them):
     /tf_static                       world -> rig -> <camera> (optical frames, REP 103)
     /<camera>/image_raw              sensor_msgs/Image rgb8 (or .../image_raw/compressed, jpeg)
     /<camera>/camera_info            sensor_msgs/CameraInfo, header.frame_id = <camera>
+    /<camera>/depth/image_rect       sensor_msgs/Image 32FC1 metres, registered to the colour
+                                     image (only when the live rig renders depth)
     /sim/ground_truth                slotlifter_msgs/SlotObjectArray: the true objects (id =
                                      simulator object id, cloud = mesh surface samples, label
                                      masks = instance images); a real robot has no such topic
@@ -62,6 +64,10 @@ def camera_info_topic(camera: str) -> str:
     return f"/{camera}/camera_info"
 
 
+def depth_topic(camera: str) -> str:
+    return f"/{camera}/depth/image_rect"
+
+
 def record(rig: Rig, config: RecordConfig, progress: bool = True) -> Path:
     """Record `config.frame_sets` frame sets of the live rig; returns the bag's path."""
     from tqdm import tqdm
@@ -88,12 +94,14 @@ def _tf_static(rig: Rig, stamp_ns: int):
 
 
 def _frame_set_messages(frame_set: FrameSet, truth: GroundTruth, compressed: bool):
-    """(log time, topic, message) of one frame set: per camera image + camera_info, then the truth."""
+    """(log time, topic, message) of one frame set: per camera image + camera_info (+ depth), then the truth."""
     for name, frame in frame_set.frames.items():
         log_time = frame.stamp_ns + LOG_LATENCY_NS
         image = ros_codecs.rgb_to_compressed(frame.image, frame.stamp_ns, name) if compressed else messages.camera_image(frame)
         yield log_time, image_topic(name, compressed), image
         yield log_time, camera_info_topic(name), messages.camera_info(frame.camera, frame.stamp_ns)
+        if frame.depth is not None:
+            yield log_time, depth_topic(name), messages.depth_image(frame.depth, frame.stamp_ns, name)
     yield frame_set.stamp_ns + LOG_LATENCY_NS, GROUND_TRUTH_TOPIC, messages.slot_object_array(_truth_scene(frame_set, truth))
 
 

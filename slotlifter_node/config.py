@@ -89,6 +89,9 @@ class TrainConfig:
     splitting an object over the spare slots)."""
     slot_guidance_steps: int = 250_000
     """The slot-guidance loss is on for the first this many steps."""
+    depth_input_dropout: float = 0.0
+    """For encoders with depth input: the chance that the encoder does not see a source view's
+    depth in a training step, so that the model also serves cameras without depth."""
     ray_views: Literal["all", "source", "novel"] = "all"
     """Camera roles training rays are drawn from ('all': source and novel, as the paper samples its target views)."""
     seed: int = 0
@@ -114,7 +117,7 @@ class TrainConfig:
                      "slot_guidance_slot_cost", "slot_guidance_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("min_lr_factor", "lift_keep_start"):
+        for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"TrainConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
 

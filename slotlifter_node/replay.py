@@ -2,7 +2,7 @@
 
 The flow is the live node's, fed from a bag instead of subscriptions:
 
-    bag (images, camera_info, /tf_static)  --decode-->  CameraFrame per image
+    bag (images, camera_info, depth, /tf_static)  --decode-->  CameraFrame per image
       --ApproximateTimeSync (node/sync.py, the node's parameters)-->  FrameSet
       --Perception.process-->  SceneObjects  --messages.py-->  result bag (transport/bag.py)
 
@@ -18,6 +18,7 @@ on with the frame sets it does not hold yet.
 from __future__ import annotations
 
 import enum
+import logging
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
@@ -31,9 +32,11 @@ from slotlifter_node.frames import CameraFrame, FrameSet, SceneObjects
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.node.params import NodeParams
-from slotlifter_node.node.sync import ApproximateTimeSync, SyncConfig
+from slotlifter_node.node.sync import ApproximateTimeSync, DepthBuffer, SyncConfig
 from slotlifter_node.stop_request import StopRequest
 from slotlifter_node.transport.bag import BagError, BagMessage, BagReader, ResultBagWriter, SegmentPolicy, TopicSummary
+
+log = logging.getLogger(__name__)
 
 STATUS_TOPIC = "/slotlifter/replay_status"
 TF_STATIC_TOPIC = "/tf_static"
@@ -61,12 +64,18 @@ class CameraTopics:
 
     name: the camera's rig-file name. image_topic: sensor_msgs/Image or CompressedImage (the
     type is read from the bag). camera_info_topic: sensor_msgs/CameraInfo; None = use the rig
-    file's intrinsics.
+    file's intrinsics. depth_topic: sensor_msgs/Image, 16UC1 millimetres or 32FC1 metres,
+    registered to the colour image (an RGB-D camera's aligned depth); None = RGB only.
     """
 
     name: str
     image_topic: str
     camera_info_topic: str | None
+    depth_topic: str | None = None
+
+    def to_dict(self) -> dict[str, str]:
+        optional = {"camera_info": self.camera_info_topic, "depth": self.depth_topic}
+        return {"image": self.image_topic, **{key: topic for key, topic in optional.items() if topic}}
 
 
 @dataclass(frozen=True)
@@ -75,7 +84,7 @@ class TopicConfig:
 
         extrinsics: tf_static     # or rig: camera poses from /tf_static or from the rig file
         cameras:
-          cam0: {image: /cam0/image_raw, camera_info: /cam0/camera_info}
+          cam0: {image: /cam0/image_raw, camera_info: /cam0/camera_info, depth: /cam0/depth/image_rect}
     """
 
     cameras: tuple[CameraTopics, ...]
@@ -92,7 +101,7 @@ class TopicConfig:
         return tuple(camera.name for camera in self.cameras)
 
     def to_yaml(self) -> str:
-        cameras = {c.name: {"image": c.image_topic, **({"camera_info": c.camera_info_topic} if c.camera_info_topic else {})} for c in self.cameras}
+        cameras = {camera.name: camera.to_dict() for camera in self.cameras}
         return yaml.safe_dump({"extrinsics": self.extrinsics, "cameras": cameras}, sort_keys=False)
 
 
@@ -110,9 +119,9 @@ def load_topic_config(path: str | Path) -> TopicConfig:
     for name, entry in document["cameras"].items():
         if not isinstance(entry, dict) or not isinstance(entry.get("image"), str):
             raise ReplayError(f"{path}: camera {name!r} needs an 'image' topic")
-        if unknown := sorted(set(entry) - {"image", "camera_info"}):
-            raise ReplayError(f"{path}: camera {name!r}: unknown key(s) {unknown}; known: image, camera_info")
-        cameras.append(CameraTopics(str(name), entry["image"], entry.get("camera_info")))
+        if unknown := sorted(set(entry) - {"image", "camera_info", "depth"}):
+            raise ReplayError(f"{path}: camera {name!r}: unknown key(s) {unknown}; known: image, camera_info, depth")
+        cameras.append(CameraTopics(str(name), entry["image"], entry.get("camera_info"), entry.get("depth")))
     try:
         return TopicConfig(tuple(cameras), document.get("extrinsics", "rig"))
     except ValueError as error:
@@ -150,11 +159,13 @@ def inspect_bag(path: str | Path) -> BagInspection:
 
 
 def propose_topic_config(topics: tuple[TopicSummary, ...]) -> TopicConfig | None:
-    """Pair every image topic with the CameraInfo topic in the same namespace; name the camera after it."""
+    """Pair every image topic with the CameraInfo topic in the same namespace, and with the depth
+    image below it (/cam0/depth/...); name the camera after it."""
     infos = {t.name.rsplit("/", 1)[0]: t.name for t in topics if t.msgtype == messages.CAMERA_INFO}
+    depths = {t.name.split("/depth/")[0]: t.name for t in topics if t.msgtype == messages.IMAGE and _is_depth_topic(t.name)}
     cameras = []
     for topic in topics:
-        if topic.msgtype not in IMAGE_TYPES or _is_output_topic(topic.name):
+        if topic.msgtype not in IMAGE_TYPES or _is_output_topic(topic.name) or _is_depth_topic(topic.name):
             continue
         namespace = topic.name.rsplit("/", 1)[0]
         # /cam0/image_raw/compressed lives one level below its camera_info
@@ -162,7 +173,7 @@ def propose_topic_config(topics: tuple[TopicSummary, ...]) -> TopicConfig | None
             namespace = namespace.rsplit("/", 1)[0]
         name = namespace.strip("/").split("/")[-1] or topic.name.strip("/").replace("/", "_")
         if name not in {c.name for c in cameras}:
-            cameras.append(CameraTopics(name, topic.name, infos.get(namespace)))
+            cameras.append(CameraTopics(name, topic.name, infos.get(namespace), depths.get(namespace)))
     if not cameras:
         return None
     extrinsics = "tf_static" if any(t.name == TF_STATIC_TOPIC for t in topics) else "rig"
@@ -171,6 +182,10 @@ def propose_topic_config(topics: tuple[TopicSummary, ...]) -> TopicConfig | None
 
 def _is_output_topic(name: str) -> bool:
     return name.startswith("/slotlifter/")
+
+
+def _is_depth_topic(name: str) -> bool:
+    return "/depth/" in name
 
 
 # --- replay -------------------------------------------------------------------------------------
@@ -234,6 +249,9 @@ class ReplaySummary:
     total_s: float
     stop_signal: int | None = None
     """The signal (SIGINT, SIGTERM) that stopped the replay early; None if it ran to the end."""
+    images_without_depth: int = 0
+    """Colour images of cameras with a depth topic that went on without depth (none within the
+    slop, or it did not decode)."""
 
     @property
     def interrupted(self) -> bool:
@@ -273,6 +291,8 @@ class ReplaySummary:
             "objects per frame set: " + (f"mean {np.mean(counts):.2f}, min {min(counts)}, max {max(counts)}" if counts else "-"),
             f"time: {self.total_s:.1f} s, of which pipeline {self.pipeline_s:.1f} s and rate waiting {self.waiting_s:.1f} s",
         ]
+        if self.images_without_depth:
+            lines.append(f"images without depth (none within the slop, or it did not decode): {self.images_without_depth}")
         drops = [r for r in self.records if r.dropped is not None]
         lines += [f"  dropped stamp {r.stamp_ns} ({', '.join(r.cameras)}): {r.dropped.value}: {r.detail}" for r in drops[:20]]
         if len(drops) > 20:
@@ -301,6 +321,7 @@ class _Pending:
     stamp_ns: int
     message: BagMessage
     failure: tuple[DropReason, str] | None = None
+    depth_message: BagMessage | None = None
 
 
 class _Run:
@@ -317,6 +338,10 @@ class _Run:
         self.camera_infos: dict[str, BagMessage] = {}
         self.waiting: dict[str, BagMessage] = {}
         slop_ns = int(self.params.sync_slop_s * 1e9)
+        self.depths = {c.name: DepthBuffer(self.params.sync_queue_size, slop_ns) for c in options.topics.cameras if c.depth_topic}
+        # per camera, the newest stamp seen on each of its camera_info and depth topics
+        self.companion_stamps: dict[str, dict[str, int]] = {c.name: {} for c in options.topics.cameras}
+        self.images_without_depth = 0
         self.sync = ApproximateTimeSync(SyncConfig(
             cameras=options.topics.camera_names, slop_ns=slop_ns, queue_size=self.params.sync_queue_size,
             camera_timeout_ns=int(self.params.camera_timeout_s * 1e9),
@@ -338,7 +363,8 @@ class _Run:
         for camera in self.options.topics.cameras:
             if camera.name not in self.options.rig.camera_names and self.options.topics.extrinsics == "rig":
                 raise ReplayError(f"topic config camera {camera.name!r} is not in rig {self.options.rig.name!r} ({list(self.options.rig.camera_names)})")
-            for topic, expected in ((camera.image_topic, IMAGE_TYPES), (camera.camera_info_topic, (messages.CAMERA_INFO,))):
+            for topic, expected in ((camera.image_topic, IMAGE_TYPES), (camera.camera_info_topic, (messages.CAMERA_INFO,)),
+                                    (camera.depth_topic, (messages.IMAGE,))):
                 if topic is None:
                     continue
                 if topic not in self.types:
@@ -371,21 +397,28 @@ class _Run:
         return _absolute(self.params.labels_topic.format(camera=camera))
 
     def _input_topics(self) -> list[str]:
-        return [t for c in self.options.topics.cameras for t in (c.image_topic, c.camera_info_topic) if t]
+        return [t for c in self.options.topics.cameras for t in (c.image_topic, c.camera_info_topic, c.depth_topic) if t]
 
     # --- the loop ---
 
     def execute(self) -> None:
         from tqdm import tqdm
 
-        image_camera = {c.image_topic: c.name for c in self.options.topics.cameras}
-        info_camera = {c.camera_info_topic: c.name for c in self.options.topics.cameras if c.camera_info_topic}
+        cameras = self.options.topics.cameras
+        image_camera = {c.image_topic: c.name for c in cameras}
+        info_camera = {c.camera_info_topic: c.name for c in cameras if c.camera_info_topic}
+        depth_camera = {c.depth_topic: c.name for c in cameras if c.depth_topic}
         counts = self.bag.message_counts()
         total = sum(counts[topic] for topic in image_camera)
         with tqdm(desc="replay", unit="img", disable=not self.options.progress, total=total) as progress:
             for message in self._paced(self.bag.messages(self._input_topics())):
                 if message.topic in info_camera:
-                    self._on_camera_info(info_camera[message.topic], message)
+                    self.camera_infos[info_camera[message.topic]] = message
+                    self._on_companion(info_camera[message.topic], "camera_info", message)
+                    continue
+                if message.topic in depth_camera:
+                    self.depths[depth_camera[message.topic]].add(message, messages.stamp_ns(message.message.header))
+                    self._on_companion(depth_camera[message.topic], "depth", message)
                     continue
                 self._on_image_arrival(image_camera[message.topic], message)
                 progress.update(1)
@@ -396,21 +429,28 @@ class _Run:
             self._on_image(camera, image)
         self._flush_orphans(before_ns=None)
 
-    def _on_camera_info(self, camera: str, info: BagMessage) -> None:
-        self.camera_infos[camera] = info
-        waiting = self.waiting.get(camera)
-        if waiting is not None and messages.stamp_ns(info.message.header) >= messages.stamp_ns(waiting.message.header):
-            self._on_image(camera, self.waiting.pop(camera))
+    def _on_companion(self, camera: str, kind: str, message: BagMessage) -> None:
+        self.companion_stamps[camera][kind] = messages.stamp_ns(message.message.header)
+        self._release_if_complete(camera)
 
     def _on_image_arrival(self, camera: str, image: BagMessage) -> None:
-        """Drivers publish an image and its camera_info at the same moment, in either order: an
-        image waits until its camera's camera_info of the same stamp (or its next image) arrives."""
+        """Drivers publish an image, its camera_info and its depth at the same moment, in any
+        order: an image waits until its camera's camera_info and depth of its stamp (or later)
+        have arrived, or until its next image does."""
         if camera in self.waiting:
             self._on_image(camera, self.waiting.pop(camera))
-        if self.topic_of[camera].camera_info_topic is None:
-            self._on_image(camera, image)
-        else:
-            self.waiting[camera] = image
+        self.waiting[camera] = image
+        self._release_if_complete(camera)
+
+    def _release_if_complete(self, camera: str) -> None:
+        waiting = self.waiting.get(camera)
+        if waiting is None:
+            return
+        topics = self.topic_of[camera]
+        kinds = [kind for kind, topic in (("camera_info", topics.camera_info_topic), ("depth", topics.depth_topic)) if topic]
+        stamp = messages.stamp_ns(waiting.message.header)
+        if all(self.companion_stamps[camera].get(kind, -1) >= stamp for kind in kinds):
+            self._on_image(camera, self.waiting.pop(camera))
 
     def _paced(self, stream: Iterator[BagMessage]) -> Iterator[BagMessage]:
         """The messages, at `rate` times their recorded speed if a rate is set."""
@@ -428,10 +468,10 @@ class _Run:
 
     def _on_image(self, camera: str, message: BagMessage) -> None:
         stamp = messages.stamp_ns(message.message.header)
-        pending = _Pending(camera, stamp, message)
+        pending = _Pending(camera, stamp, message, depth_message=self.depths[camera].take(stamp) if camera in self.depths else None)
         self.pending.append(pending)
         try:
-            frame = CameraFrame(self._decode(camera, message), self._camera(camera, message), stamp)
+            frame = CameraFrame(self._decode(camera, message), self._camera(camera, message), stamp, self._depth(camera, pending))
             _check_size(frame, f"camera {camera!r} image at stamp {stamp}")
         except _Unusable as failure:
             pending.failure = (failure.reason, str(failure))
@@ -448,6 +488,20 @@ class _Run:
             return ros_codecs.compressed_to_rgb(message.message, where)
         except ros_codecs.RosDecodeError as error:
             raise _Unusable(DropReason.DECODE_ERROR, str(error)) from None
+
+    def _depth(self, camera: str, pending: _Pending) -> np.ndarray | None:
+        """The image's depth in metres; None (the frame goes on without depth, as in the live
+        node) when none came within the slop or it does not decode."""
+        if camera not in self.depths:
+            return None
+        message = pending.depth_message
+        try:
+            if message is not None:
+                return ros_codecs.image_to_depth(message.message, f"camera {camera!r} {message.topic} at {message.log_time_ns} ns")
+        except ros_codecs.RosDecodeError as error:
+            log.warning("%s; the image at stamp %d goes without depth", error, pending.stamp_ns)
+        self.images_without_depth += 1
+        return None
 
     def _camera(self, camera: str, image: BagMessage) -> Camera:
         """The camera as it was when `image` was taken: latest camera_info + pose."""
@@ -488,7 +542,7 @@ class _Run:
         if record.key in self.done:
             self.already_done += 1
             return
-        self._process(frame_set, record, [m.message for m in members])
+        self._process(frame_set, record, [message for m in members for message in (m.message, m.depth_message) if message])
 
     def _process(self, frame_set: FrameSet, record: FrameSetRecord, inputs: list[BagMessage]) -> None:
         from slotlifter_node.perception.inputs import PerceptionInputError
@@ -557,13 +611,15 @@ class _Run:
         self.records.append(record)
 
     def _write_inputs(self, inputs: list[BagMessage]) -> None:
-        """The frame set's images with the camera_info they were decoded with; /tf_static once per run."""
+        """The frame set's images (and depth images) with the camera_info they were decoded with;
+        /tf_static once per run."""
         if not self.records:
             for message in self.tf_messages:
                 self._pass_through(message, message.log_time_ns)
+        image_camera = {c.image_topic: c.name for c in self.options.topics.cameras}
         for message in inputs:
             self._pass_through(message, message.log_time_ns)
-            camera = next(p.name for p in self.options.topics.cameras if p.image_topic == message.topic)
+            camera = image_camera.get(message.topic)  # None for depth images
             if camera in self.camera_infos:
                 self._pass_through(self.camera_infos[camera], message.log_time_ns)
 
@@ -575,7 +631,7 @@ class _Run:
 
     def summary(self) -> ReplaySummary:
         return ReplaySummary(tuple(self.records), self.already_done, self.pipeline_s, self.waiting_s,
-                             time.perf_counter() - self.started, self.stop.signum)
+                             time.perf_counter() - self.started, self.stop.signum, self.images_without_depth)
 
 
 class _Unusable(Exception):

@@ -27,12 +27,16 @@ class SourceViews:
     intrinsics: [B, V, 3, 3] pixels, for the H x W images.
     cam_to_world: [B, V, 4, 4] in model units.
     view_mask: [B, V] bool; False marks a padded (absent) view, ignored everywhere.
+    depth: [B, V, H, W] measured z-depth along each optical axis, model units, NaN where there is
+        none; or None (no view has depth). Read by encoders with `depth_input` and by training's
+        slot guidance; everything else ignores it.
     """
 
     images: Tensor
     intrinsics: Tensor
     cam_to_world: Tensor
     view_mask: Tensor
+    depth: Tensor | None = None
 
     @property
     def batch_size(self) -> int:
@@ -48,7 +52,8 @@ class SourceViews:
         return self.images.shape[-2], self.images.shape[-1]
 
     def to(self, device: torch.device | str) -> "SourceViews":
-        return SourceViews(*(t.to(device) for t in (self.images, self.intrinsics, self.cam_to_world, self.view_mask)))
+        depth = None if self.depth is None else self.depth.to(device)
+        return SourceViews(*(t.to(device) for t in (self.images, self.intrinsics, self.cam_to_world, self.view_mask)), depth)
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,9 @@
-"""Does slot guidance prefer the true object partition? And does the background slot see the table?
+"""Does slot guidance prefer the true object partition? Does the background slot see the table?
+Does slot attention learn the partition sooner when the encoder reads depth?
 
     python tools/probe_guidance.py slot-cost --data data/tabletop-64 --scenes 25
     python tools/probe_guidance.py background --checkpoint models/slotlifter-tabletop.pt --data data/tabletop-64
+    python tools/probe_guidance.py encoder-depth --data data/tabletop-64 --steps 600 --seeds 0 1
 
 slot-cost: scores the ground-truth token partition of val scenes with the guidance loss
 (`training.slot_guidance`) against the same partition with its largest object cut in two, and
@@ -9,6 +11,10 @@ with two objects merged, for several `slot_guidance_slot_cost` values; prints ho
 
 background: for test scenes, the mean ground-truth colour of background pixels in a novel view
 beside the rendered one, and how much the background slot differs between scenes.
+
+encoder-depth: trains only the encoder and slot attention of a fresh tabletop-small model on the
+slot-guidance loss (Adam 1e-3, 2 scenes a step), once with RGB input and once with depth input
+(`encoder.depth_input`), and prints slot attention's token FG-ARI on 10 val scenes every 100 steps.
 """
 
 from __future__ import annotations
@@ -19,8 +25,11 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
+from sklearn.metrics import adjusted_rand_score
 
+from slotlifter_node.data.datasets import make_collate
 from slotlifter_node.model.presets import load_preset
+from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.training import checkpoint as ckpt
 from slotlifter_node.training.slot_guidance import slot_guidance_loss
 from slotlifter_node.training.trainer import split_dataset
@@ -103,16 +112,65 @@ def probe_background(checkpoint: Path, data: Path, scenes: int) -> None:
     print(f"background slot: spread between scenes / its norm = {(slots.std(dim=0).norm() / slots.norm(dim=1).mean()).item():.3f}")
 
 
+def probe_encoder_depth(data: Path, steps: int, seeds: list[int]) -> None:
+    for seed in seeds:
+        for depth_input in (False, True):
+            curve = _guidance_only_curve(data, depth_input, steps, seed)
+            print(f"{'depth' if depth_input else 'rgb':>5} input, seed {seed}: token FG-ARI " + "  ".join(f"{s}:{v:.3f}" for s, v in curve), flush=True)
+
+
+def _guidance_only_curve(data: Path, depth_input: bool, steps: int, seed: int) -> list[tuple[int, float]]:
+    preset = load_preset("tabletop-small", {"model": {"encoder": {"depth_input": depth_input}}})
+    torch.manual_seed(seed)
+    model = SlotLifter(preset.model)
+    parameters = [*model.encoder.parameters(), *model.slot_attention.parameters()]
+    optimizer = torch.optim.Adam(parameters, lr=1e-3)
+    box = LocalityBox(preset.train.background_box, preset.train.background_floor)
+    train, val = split_dataset(data, "train", preset), split_dataset(data, "val", preset)
+    val_scenes = [val.full_scene(index) for index in range(10)]
+    collate, draw = make_collate(preset.data.near, preset.data.far), np.random.default_rng(seed)
+    curve = []
+    for step in range(1, steps + 1):
+        batch = collate([train[int(index)] for index in draw.integers(0, len(train), 2)])
+        attention = model.encode_scene(batch.source, slot_noise=1.0).attention
+        loss = slot_guidance_loss(attention, batch.source, batch.source.depth, box, preset.train.slot_guidance_position_weight)
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(parameters, 0.5)
+        optimizer.step()
+        if step % 100 == 0:
+            curve.append((step, _token_fg_ari(model, val_scenes)))
+    return curve
+
+
+@torch.no_grad()
+def _token_fg_ari(model: SlotLifter, scenes) -> float:
+    """Slot attention's own FG-ARI: argmax slot per token against the nearest-sampled instances."""
+    model.eval()
+    scores = []
+    for scene in scenes:
+        predicted = model.encode_scene(scene.source.batched()).attention[0].argmax(dim=0)  # [V, h, w]
+        labels = _token_labels(scene, predicted.shape[-1])
+        foreground = labels > 0
+        scores.append(adjusted_rand_score(labels[foreground].numpy(), predicted[foreground].numpy()))
+    model.train()
+    return float(np.mean(scores))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("probe", choices=["slot-cost", "background"])
+    parser.add_argument("probe", choices=["slot-cost", "background", "encoder-depth"])
     parser.add_argument("--data", type=Path, default=Path("data/tabletop-64"))
     parser.add_argument("--checkpoint", type=Path, default=Path("models/slotlifter-tabletop.pt"))
     parser.add_argument("--scenes", type=int, default=None, help="scenes to probe (default: 25 val for slot-cost, 6 test for background)")
+    parser.add_argument("--steps", type=int, default=600, help="encoder-depth: training steps per run (default: %(default)s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="encoder-depth: one run per seed and input (default: 0 1)")
     args = parser.parse_args()
     torch.set_flush_denormal(True)
     if args.probe == "slot-cost":
         probe_slot_cost(args.data, args.scenes or 25)
+    elif args.probe == "encoder-depth":
+        probe_encoder_depth(args.data, args.steps, args.seeds)
     else:
         probe_background(args.checkpoint, args.data, args.scenes or 6)
 

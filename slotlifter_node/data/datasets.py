@@ -94,7 +94,7 @@ class SourceImages:
     intrinsics: [V, 3, 3] pixels, for H x W.
     cam_to_world: [V, 4, 4] model units.
     depth: [V, H, W] z-depth along each optical axis, model units, NaN where nothing was hit
-        (training-only guidance; the model never sees it).
+        (training's slot guidance, and the encoder's input where it takes depth).
     """
 
     names: tuple[str, ...]
@@ -143,7 +143,7 @@ class Batch:
     source: the padded source views ([B, V_max, ...], `view_mask` marks real views).
     rays: [B, R] target rays.
     target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R].
-    source_depth: [B, V_max, H, W] z-depth of the source views (NaN = no surface or padded view).
+    The source views' depth is `source.depth` (NaN = no surface or padded view).
     """
 
     scene_ids: tuple[str, ...]
@@ -152,7 +152,6 @@ class Batch:
     target_rgb: Tensor
     target_depth: Tensor
     target_instance: Tensor
-    source_depth: Tensor
 
     def to(self, device: torch.device | str) -> "Batch":
         return Batch(
@@ -162,7 +161,6 @@ class Batch:
             self.target_rgb.to(device),
             self.target_depth.to(device),
             self.target_instance.to(device),
-            self.source_depth.to(device),
         )
 
 
@@ -322,12 +320,11 @@ def collate_sources(sources: Sequence[SourceImages]) -> SourceViews:
             raise ValueError(f"collate: source images of {tuple(source.images.shape[-2:])} and {(height, width)} in one batch")
         v = source.images.shape[0]
         images[b, :v], intrinsics[b, :v], cam_to_world[b, :v], view_mask[b, :v] = source.images, source.intrinsics, source.cam_to_world, True
-    return SourceViews(images, intrinsics, cam_to_world, view_mask)
+    return SourceViews(images, intrinsics, cam_to_world, view_mask, _padded_depth(sources, num_views))
 
 
-def _padded_depth(sources: Sequence[SourceImages]) -> Tensor:
+def _padded_depth(sources: Sequence[SourceImages], num_views: int) -> Tensor:
     """[B, V_max, H, W] source depths, NaN in padded views."""
-    num_views = max(source.depth.shape[0] for source in sources)
     depth = torch.full((len(sources), num_views) + tuple(sources[0].depth.shape[-2:]), float("nan"))
     for b, source in enumerate(sources):
         depth[b, : source.depth.shape[0]] = source.depth
@@ -346,7 +343,6 @@ def make_collate(near: float, far: float):
             target_rgb=torch.stack([t.rgb for t in targets]),
             target_depth=torch.stack([t.depth for t in targets]),
             target_instance=torch.stack([t.instance for t in targets]),
-            source_depth=_padded_depth([sample.source for sample in samples]),
         )
 
     return collate

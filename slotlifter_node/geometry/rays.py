@@ -45,6 +45,16 @@ def camera_grid_rays(intrinsics: Tensor, cam_to_world: Tensor, height: int, widt
     return pixel_rays(intrinsics, cam_to_world, pixels)
 
 
+def depth_points(origins: Tensor, directions: Tensor, cam_to_world: Tensor, z: Tensor) -> Tensor:
+    """Surface points of rays from `pixel_rays` whose z-depth along the optical axis is known.
+
+    origins, directions: [..., N, 3]; cam_to_world: [..., 4, 4]; z: [..., N]. Returns [..., N, 3]
+    (NaN where z is NaN).
+    """
+    along_axis = (directions * cam_to_world[..., None, :3, 2]).sum(dim=-1)  # cos to the optical axis
+    return origins + directions * (z / along_axis)[..., None]
+
+
 def project_points(points: Tensor, intrinsics: Tensor, cam_to_world: Tensor) -> tuple[Tensor, Tensor]:
     """World points into every camera of their scene.
 

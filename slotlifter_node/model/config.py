@@ -30,6 +30,11 @@ class EncoderConfig:
     """Add a 1x1 projection of the 9-channel input (average-pooled to the feature grid) to the
     output. Instance norm removes each image's mean colour and its constant camera-centre channels,
     so the background slot comes out the same whatever the table's colour (not in the paper)."""
+    depth_input: bool = False
+    """Also read each pixel's measured surface point (from `SourceViews.depth`) and a has-depth
+    flag, through a zero-initialised stem branch: slot attention then sees geometry an RGB-D rig
+    measures instead of inferring it from one view's colours. Views without depth get zeros
+    (not in the paper)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "feature_dim", "stem_width")

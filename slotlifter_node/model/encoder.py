@@ -1,4 +1,4 @@
-"""Scene encoder: a 9-channel ResNet-34-trunk U-Net shared by all source views (spec section 1).
+"""Scene encoder: a 9-channel (13 with depth input) ResNet-34-trunk U-Net shared by all source views (spec section 1).
 
 Written here (torchvision is not a dependency). Layout as IBRNet's feature network, which the
 reference follows: a 7x7 stride-2 stem, three stride-2 basic-block stages (ResNet-34's layer1-3,
@@ -14,19 +14,37 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from slotlifter_node.geometry.rays import camera_grid_rays
+from slotlifter_node.geometry.rays import camera_grid_rays, depth_points
 from slotlifter_node.model.config import EncoderConfig
+from slotlifter_node.types import SourceViews
 
 INPUT_CHANNELS = 9  # RGB, world ray direction, camera centre
+DEPTH_CHANNELS = 4  # measured surface point (world) and a has-depth flag
 
 
-def encoder_input(images: Tensor, intrinsics: Tensor, cam_to_world: Tensor) -> Tensor:
-    """images [B, V, 3, H, W] + cameras -> [B, V, 9, H, W]: RGB, per-pixel unit ray direction
-    (world) and the camera centre broadcast, so the 2D features carry where they look from."""
-    height, width = images.shape[-2:]
-    origins, directions = camera_grid_rays(intrinsics, cam_to_world, height, width)  # [B, V, H*W, 3]
-    geometry = torch.cat([directions, origins], dim=-1).transpose(-1, -2).unflatten(-1, (height, width))
-    return torch.cat([images, geometry.to(images.dtype)], dim=2)
+def encoder_input(source: SourceViews) -> Tensor:
+    """[B, V, 9, H, W]: RGB, per-pixel unit ray direction (world) and the camera centre
+    broadcast, so the 2D features carry where they look from."""
+    origins, directions = _grid_rays(source)
+    geometry = torch.cat([directions, origins], dim=-1).transpose(-1, -2).unflatten(-1, source.image_size)
+    return torch.cat([source.images, geometry.to(source.images.dtype)], dim=2)
+
+
+def depth_input(source: SourceViews) -> Tensor:
+    """[B, V, 4, H, W]: each pixel's measured surface point (world, model units) and 1 where it
+    has one; zeros where `source.depth` is NaN, and everywhere when it is None."""
+    batch, views = source.batch_size, source.num_views
+    if source.depth is None:
+        return source.images.new_zeros(batch, views, DEPTH_CHANNELS, *source.image_size)
+    origins, directions = _grid_rays(source)
+    points = depth_points(origins, directions, source.cam_to_world, source.depth.flatten(-2))  # [B, V, H*W, 3]
+    measured = torch.isfinite(points).all(dim=-1, keepdim=True)
+    channels = torch.cat([torch.where(measured, points, 0.0), measured.to(points.dtype)], dim=-1)
+    return channels.transpose(-1, -2).unflatten(-1, source.image_size).to(source.images.dtype)
+
+
+def _grid_rays(source: SourceViews) -> tuple[Tensor, Tensor]:
+    return camera_grid_rays(source.intrinsics, source.cam_to_world, *source.image_size)  # [B, V, H*W, 3] each
 
 
 def _norm(channels: int) -> nn.InstanceNorm2d:
@@ -80,7 +98,8 @@ class UpStep(nn.Module):
 
 
 class ResUNetEncoder(nn.Module):
-    """[N, 9, H, W] -> [N, D_f, ~H/4, ~W/4] (N = views of all scenes; each view on its own)."""
+    """[N, 9, H, W] (+ [N, 4, H, W] depth input) -> [N, D_f, ~H/4, ~W/4] (N = views of all
+    scenes; each view on its own)."""
 
     def __init__(self, config: EncoderConfig):
         super().__init__()
@@ -100,12 +119,25 @@ class ResUNetEncoder(nn.Module):
             # zero at init: the network starts as the paper's and learns how much of the input to let by
             nn.init.zeros_(self.input_skip.weight)
             nn.init.zeros_(self.input_skip.bias)
+        # a branch of its own rather than wider stem weights: zero at init, it leaves a model
+        # trained without depth unchanged, so `--init-from` can start from one
+        self.depth_stem = nn.Conv2d(DEPTH_CHANNELS, config.stem_width, 7, stride=2, padding=3, bias=False) if config.depth_input else None
+        if self.depth_stem is not None:
+            nn.init.zeros_(self.depth_stem.weight)
 
-    def forward(self, x: Tensor) -> Tensor:
-        skip1 = self.stage1(self.stem(x))
+    def forward(self, x: Tensor, depth: Tensor | None = None) -> Tensor:
+        skip1 = self.stage1(self._stem(x, depth))
         skip2 = self.stage2(skip1)
         deepest = self.stage3(skip2)
         features = self.out_conv(self.up2(self.up3(deepest, skip2), skip1))
         if self.input_skip is None:
             return features
         return features + self.input_skip(F.adaptive_avg_pool2d(x, features.shape[-2:]))
+
+    def _stem(self, x: Tensor, depth: Tensor | None) -> Tensor:
+        if self.depth_stem is None:
+            return self.stem(x)
+        if depth is None:
+            raise ValueError("ResUNetEncoder: this encoder takes depth input (encoder.depth_input); pass the depth channels")
+        conv, norm, activation = self.stem
+        return activation(norm(conv(x) + self.depth_stem(depth)))

@@ -18,7 +18,7 @@ from torch import Tensor, nn
 from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
-from slotlifter_node.model.encoder import ResUNetEncoder, encoder_input
+from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting
 from slotlifter_node.model.render import composite, compositing_weights
 from slotlifter_node.model.sampling import importance_samples, stratified_samples
@@ -49,8 +49,9 @@ class SlotLifter(nn.Module):
         _check_source(source, self.config)
         source = _with_padded_views_neutral(source)
         batch, views = source.batch_size, source.num_views
-        pixels = encoder_input(source.images, source.intrinsics, source.cam_to_world)
-        features = self.encoder(pixels.flatten(0, 1)).unflatten(0, (batch, views))  # [B, V, D_f, h, w]
+        pixels = encoder_input(source).flatten(0, 1)
+        depth = depth_input(source).flatten(0, 1) if self.config.encoder.depth_input else None
+        features = self.encoder(pixels, depth).unflatten(0, (batch, views))  # [B, V, D_f, h, w]
         height, width = features.shape[-2:]
         tokens = features.permute(0, 1, 3, 4, 2).reshape(batch, views * height * width, -1)
         token_mask = source.view_mask[:, :, None].expand(-1, -1, height * width).reshape(batch, -1)
@@ -162,6 +163,7 @@ def _with_padded_views_neutral(source: SourceViews) -> SourceViews:
         intrinsics=torch.where(absent[..., None, None], eye3, source.intrinsics),
         cam_to_world=torch.where(absent[..., None, None], eye4, source.cam_to_world),
         view_mask=source.view_mask,
+        depth=None if source.depth is None else torch.where(absent[..., None, None], torch.nan, source.depth),
     )
 
 
@@ -173,6 +175,8 @@ def _check_source(source: SourceViews, config: ModelConfig) -> None:
         "cam_to_world": (batch, views, 4, 4),
         "view_mask": (batch, views),
     }
+    if source.depth is not None:
+        expected["depth"] = (batch, views) + tuple(source.image_size)
     for name, shape in expected.items():
         actual = tuple(getattr(source, name).shape)
         if actual != shape:

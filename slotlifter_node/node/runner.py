@@ -14,7 +14,6 @@ image whose depth has not arrived goes without (the pipeline then uses its rende
 
 from __future__ import annotations
 
-import collections
 import logging
 import threading
 import time
@@ -28,6 +27,7 @@ from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.node.core import NodeCore, Pipeline
 from slotlifter_node.node.params import NodeParams
+from slotlifter_node.node.sync import DepthBuffer
 from slotlifter_node.transport.base import Publisher, QosSettings, Transport, UnsupportedType
 
 log = logging.getLogger(__name__)
@@ -79,7 +79,7 @@ class NodeRunner:
         self._labels = {camera.name: _Outputs(outputs, params.labels_topic.format(camera=camera.name), messages.IMAGE, qos)
                         for camera in self.cameras}
         self._diagnostics = _Outputs(outputs, params.diagnostics_topic, messages.DIAGNOSTIC_ARRAY, qos)
-        self._depths = {camera.name: _DepthBuffer(params.sync_queue_size, int(params.sync_slop_s * 1e9)) for camera in self.cameras}
+        self._depths = {camera.name: DepthBuffer(params.sync_queue_size, int(params.sync_slop_s * 1e9)) for camera in self.cameras}
         for camera in self.cameras:
             transport.subscribe(params.image_topic.format(camera=camera.name), messages.IMAGE, image_qos(params),
                                 self._image_callback(camera.name))
@@ -147,32 +147,6 @@ def _decoding(decode: Callable[[Any, str], np.ndarray], where: str, deliver: Cal
             return
         deliver(pixels, messages.stamp_ns(message.header))
     return callback
-
-
-class _DepthBuffer:
-    """One camera's latest depth images, waiting for the colour image of their stamp."""
-
-    def __init__(self, size: int, slop_ns: int) -> None:
-        self._waiting: collections.deque[tuple[int, np.ndarray]] = collections.deque(maxlen=size)
-        self._slop_ns = slop_ns
-        self._lock = threading.Lock()  # depth and colour callbacks may run on different threads
-
-    def add(self, depth: np.ndarray, stamp_ns: int) -> None:
-        with self._lock:
-            self._waiting.append((stamp_ns, depth))
-
-    def take(self, stamp_ns: int) -> np.ndarray | None:
-        """The depth image closest to stamp_ns within the slop (older ones are dropped), or None."""
-        with self._lock:
-            if not self._waiting:
-                return None
-            offset, closest = min((abs(stamp - stamp_ns), index) for index, (stamp, _) in enumerate(self._waiting))
-            if offset > self._slop_ns:
-                return None
-            depth = self._waiting[closest][1]
-            for _ in range(closest + 1):
-                self._waiting.popleft()
-            return depth
 
 
 class FrameSetPublisher:

@@ -14,8 +14,11 @@ the live node. Not thread-safe: the node core calls it under its lock.
 
 from __future__ import annotations
 
+import collections
 import itertools
+import threading
 from dataclasses import dataclass
+from typing import Any
 
 from slotlifter_node.frames import CameraFrame, FrameSet
 
@@ -102,3 +105,30 @@ class ApproximateTimeSync:
         ordered = {camera: frames[camera] for camera in self.config.cameras if camera in frames}
         mean_stamp = sum(chosen.values()) // len(chosen)
         return FrameSet(ordered, self.config.cameras, mean_stamp, sequence, self.config.frame_id)
+
+
+class DepthBuffer:
+    """One camera's latest depth images (decoded, or still messages), waiting for the colour
+    image of their stamp. Thread-safe: depth and colour callbacks may run on different threads."""
+
+    def __init__(self, size: int, slop_ns: int) -> None:
+        self._waiting: collections.deque[tuple[int, Any]] = collections.deque(maxlen=size)
+        self._slop_ns = slop_ns
+        self._lock = threading.Lock()
+
+    def add(self, depth: Any, stamp_ns: int) -> None:
+        with self._lock:
+            self._waiting.append((stamp_ns, depth))
+
+    def take(self, stamp_ns: int) -> Any | None:
+        """The depth image closest to stamp_ns within the slop (older ones are dropped), or None."""
+        with self._lock:
+            if not self._waiting:
+                return None
+            offset, closest = min((abs(stamp - stamp_ns), index) for index, (stamp, _) in enumerate(self._waiting))
+            if offset > self._slop_ns:
+                return None
+            depth = self._waiting[closest][1]
+            for _ in range(closest + 1):
+                self._waiting.popleft()
+            return depth

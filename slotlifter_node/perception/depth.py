@@ -45,6 +45,19 @@ def measure(view: PreparedView, depth: np.ndarray) -> MeasuredDepth:
     return MeasuredDepth(camera, points, valid, colors)
 
 
+def pinhole_depth(view: PreparedView, depth: np.ndarray) -> np.ndarray:
+    """The camera's depth image (any size, NaN or 0 = none) on the grid of the model's input view
+    `view.pinhole`, each pixel taking the depth pixel its ray falls in: (H, W) metres, NaN = none.
+    For encoders that read depth (`encoder.depth_input`)."""
+    camera = view.native.resized(depth.shape[1], depth.shape[0])
+    origins, directions = view.pinhole.pixel_rays()
+    pixels, _ = camera.project(origins + directions)
+    cols = np.clip(np.floor(pixels[:, 0]).astype(int), 0, camera.width - 1)
+    rows = np.clip(np.floor(pixels[:, 1]).astype(int), 0, camera.height - 1)
+    sampled = depth[rows, cols].astype(np.float32)
+    return np.where(sampled > 0, sampled, np.nan).reshape(view.pinhole.height, view.pinhole.width)
+
+
 def nearest_resized(image: np.ndarray, height: int, width: int) -> np.ndarray:
     """(H, W, ...) -> (height, width, ...), each pixel taking the source pixel under its centre:
     nearest, because blending depths or labels across an object's edge invents values, and centre-

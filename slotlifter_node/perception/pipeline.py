@@ -31,7 +31,7 @@ from slotlifter_node.perception.clouds import (
     points_along_rays,
     voxel_groups,
 )
-from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized
+from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized, pinhole_depth
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
 from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
 from slotlifter_node.perception.rendering import (
@@ -90,7 +90,8 @@ class PerceptionConfig:
     whatever the model says. Cameras without depth, and False, use the model's own (rendered)
     depth. On 12 held-out simulated scenes, against RGB only: mask IoU 0.434 / 0.365, overlap F
     0.716 / 0.654, F@1cm 0.466 / 0.292, Chamfer 4.4 / 13.1 mm (benchmarks/results/perception_quality.md;
-    simulated depth has no sensor noise)."""
+    simulated depth has no sensor noise). A checkpoint whose encoder reads depth
+    (`encoder.depth_input`) is given it too; with False it gets none."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 16 id
@@ -153,7 +154,7 @@ class Perception:
         self._validate(frame_set)
         views = [prepare_view(name, frame, *self.preset.data.image_size) for name, frame in frame_set.frames.items()]
         with torch.inference_mode(), autocast(self._device, self.compute_dtype):
-            encoding = self.model.encode_scene(self._source_views(views), init_slots=self._warm_start_slots())
+            encoding = self.model.encode_scene(self._source_views(views, frame_set), init_slots=self._warm_start_slots())
         encoded = time.perf_counter()
 
         render_height, render_width = self.config.render_size
@@ -190,8 +191,8 @@ class Perception:
     def _warm_start_slots(self) -> torch.Tensor | None:
         return self._previous_slots if self.config.warm_start else None
 
-    def _source_views(self, views: list[PreparedView]) -> SourceViews:
-        """[1, V, ...] model input; poses in model units."""
+    def _source_views(self, views: list[PreparedView], frame_set: FrameSet) -> SourceViews:
+        """[1, V, ...] model input; poses (and depth, for encoders that read it) in model units."""
         images = np.stack([view.image for view in views]).astype(np.float32) / 255.0
         intrinsics = np.stack([view.pinhole.K for view in views])
         poses = self.scene_box.pose_to_model(np.stack([view.pinhole.cam_to_world for view in views]))
@@ -200,7 +201,19 @@ class Perception:
             intrinsics=batch_tensor(intrinsics, self._device),
             cam_to_world=batch_tensor(poses, self._device),
             view_mask=torch.ones(1, len(views), dtype=torch.bool, device=self._device),
+            depth=self._model_depth(views, frame_set),
         )
+
+    def _model_depth(self, views: list[PreparedView], frame_set: FrameSet) -> torch.Tensor | None:
+        """[1, V, H, W] each camera's measured z-depth at the model's input size, model units, NaN
+        for cameras without depth (read only by encoders with `depth_input`); None when no camera
+        sent depth or `use_measured_depth` is off."""
+        measured = {view.name: frame_set.frames[view.name].depth for view in views}
+        if not self.config.use_measured_depth or all(depth is None for depth in measured.values()):
+            return None
+        empty = np.full(views[0].image.shape[:2], np.nan, np.float32)
+        depths = [empty if measured[view.name] is None else pinhole_depth(view, measured[view.name]) for view in views]
+        return batch_tensor(self.scene_box.distance_to_model(np.stack(depths)), self._device)
 
     def _render(self, encoding, cameras) -> list[ViewRender]:
         interval, chunk = self._ray_interval(), self.config.chunk_size

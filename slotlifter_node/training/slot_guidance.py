@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from slotlifter_node.geometry.rays import pixel_rays
+from slotlifter_node.geometry.rays import depth_points, pixel_rays
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import LocalityBox, SourceViews
 
@@ -51,8 +51,7 @@ def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int
     z = depth[:, :, rows][..., cols].reshape(batch, views, -1)
     pixels = torch.stack(torch.meshgrid(cols + 0.5, rows + 0.5, indexing="xy"), dim=-1).reshape(-1, 2)
     origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixels.to(source.intrinsics))  # [B, V, h*w, 3]
-    along_axis = (directions * source.cam_to_world[..., None, :3, 2]).sum(dim=-1)  # cos to the optical axis
-    points = origins + directions * (z / along_axis)[..., None]
+    points = depth_points(origins, directions, source.cam_to_world, z)
     return colour, points.reshape(batch, -1, 3)
 
 

@@ -90,7 +90,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             set_learning_rate(optimizer, schedule.lr)
             batch = batch.to(context.device)
             with _autocast(context.device):
-                output, attention = render_step(batch, schedule)
+                output, attention = render_step(_encoder_view(batch, model, train_cfg), schedule)
             loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight)
             guidance = _guidance(output, attention, batch, train_cfg, step)
             if guidance is not None:
@@ -133,6 +133,16 @@ class _RenderStep(nn.Module):
         return output, encoding.attention
 
 
+def _encoder_view(batch: Batch, model: SlotLifter, train: TrainConfig) -> Batch:
+    """The batch as the model sees it: for a depth-input encoder, each source view's depth is
+    hidden with probability `depth_input_dropout` (slot guidance keeps all of it)."""
+    source = batch.source
+    if not model.config.encoder.depth_input or train.depth_input_dropout == 0:
+        return batch
+    hidden = torch.rand(source.view_mask.shape, device=source.depth.device) < train.depth_input_dropout
+    return replace(batch, source=replace(source, depth=torch.where(hidden[..., None, None], torch.nan, source.depth)))
+
+
 # a source view sees a ray's surface point if its own depth there is within this (model units)
 _VISIBILITY_TOLERANCE = 0.05
 
@@ -145,14 +155,14 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
     if train.slot_guidance_weight > 0:
         box = LocalityBox(train.background_box, train.background_floor)
         partition = slot_guidance_loss(
-            attention.float(), batch.source, batch.source_depth, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
+            attention.float(), batch.source, batch.source.depth, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
         )
         loss = loss + train.slot_guidance_weight * partition
     if train.slot_guidance_render_weight > 0:
         rays = batch.rays
         follow = render_guidance_loss(
             output.slot_probs, attention.float(), rays.origins, rays.directions, batch.target_depth,
-            batch.source, batch.source_depth, _VISIBILITY_TOLERANCE,
+            batch.source, batch.source.depth, _VISIBILITY_TOLERANCE,
         )
         loss = loss + train.slot_guidance_render_weight * follow
     return loss

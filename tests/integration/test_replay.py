@@ -22,7 +22,7 @@ import torch
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from slotlifter_node import messages
+from slotlifter_node import messages, ros_codecs
 from slotlifter_node.geometry.rig import load_rig
 from slotlifter_node.node.params import NodeParams
 from slotlifter_node.perception.pipeline import Perception, PerceptionConfig
@@ -203,6 +203,54 @@ def test_bad_input_is_counted_and_explained_never_skipped(mcap_bag, checkpoint, 
     assert "camera 'cam0'" in details[DropReason.BAD_CALIBRATION] and "32x32 but its calibration is 640x480" in details[DropReason.BAD_CALIBRATION]
     assert {r.dropped: r.detail for r in read_status_records(out) if r.dropped} == details
     assert "dropped, decode error: 1" in summary.format()
+
+
+class _KeepingFrameSets:
+    """The real pipeline, keeping each frame set it is given (to look at what replay decoded)."""
+
+    def __init__(self, perception: Perception) -> None:
+        self.perception, self.frame_sets = perception, []
+
+    def process(self, frame_set):
+        self.frame_sets.append(frame_set)
+        return self.perception.process(frame_set)
+
+
+@pytest.fixture(scope="module")
+def depth_bag(workdir) -> Path:
+    live = LiveRigConfig(rate_hz=10.0, width=WIDTH, with_depth=True, realtime=False, seed=3)
+    return record(load_rig(RIG_FILE), RecordConfig(workdir / "input_depth", "mcap", 3, live=live), progress=False)
+
+
+def test_depth_topics_reach_the_pipeline_with_their_images(depth_bag, checkpoint, workdir):
+    options = _options(depth_bag, workdir / "out_depth", passthrough=True)
+    assert [c.depth_topic for c in options.topics.cameras] == [f"/cam{i}/depth/image_rect" for i in range(4)]
+    assert "depth: /cam1/depth/image_rect" in options.topics.to_yaml()
+    pipeline = _KeepingFrameSets(_perception(checkpoint))
+    summary = replay(options, pipeline)
+    assert summary.processed == 3 and summary.images_without_depth == 0
+    with BagReader(depth_bag, messages.typestore()) as bag:
+        recorded = {(m.topic, messages.stamp_ns(m.message.header)): ros_codecs.image_to_depth(m.message, m.topic)
+                    for m in bag.messages([f"/cam{i}/depth/image_rect" for i in range(4)])}
+    for frame_set in pipeline.frame_sets:
+        for name, frame in frame_set.frames.items():
+            np.testing.assert_array_equal(frame.depth, recorded[(f"/{name}/depth/image_rect", frame.stamp_ns)])
+    with BagReader(workdir / "out_depth", messages.typestore()) as result:
+        assert result.message_counts()["/cam2/depth/image_rect"] == 3
+
+
+def test_a_depth_image_that_does_not_decode_leaves_its_frame_rgb_only(depth_bag, checkpoint, workdir):
+    def edit(topic, message, index):
+        if topic == "/cam1/depth/image_rect" and index == 1:
+            message.encoding = "mono8"
+        return message
+
+    bag = _edited_copy(depth_bag, workdir / "input_bad_depth", edit)
+    pipeline = _KeepingFrameSets(_perception(checkpoint))
+    summary = replay(_options(bag, workdir / "out_bad_depth"), pipeline)
+    assert summary.processed == 3 and summary.images_without_depth == 1
+    assert pipeline.frame_sets[1].frames["cam1"].depth is None and pipeline.frame_sets[1].frames["cam0"].depth is not None
+    assert "images without depth" in summary.format()
 
 
 def test_missing_or_mistyped_topics_stop_before_replay(mcap_bag, checkpoint, workdir, tmp_path):

@@ -9,7 +9,7 @@ import torch
 from lion_pytorch import Lion
 from model_fixtures import random_source, rays_of_view, tiny_config
 
-from slotlifter_node.model.encoder import ResUNetEncoder, encoder_input
+from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.types import Rays, SceneEncoding, SourceViews
 
@@ -22,7 +22,7 @@ def _model(seed: int = 0, **config) -> SlotLifter:
 def test_shapes_of_every_stage():
     model = _model()
     source = random_source(batch=2, views=3, height=32, width=24)
-    pixels = encoder_input(source.images, source.intrinsics, source.cam_to_world)
+    pixels = encoder_input(source)
     assert pixels.shape == (2, 3, 9, 32, 24)
     torch.testing.assert_close(pixels[:, :, 3:6].norm(dim=2), torch.ones(2, 3, 32, 24))  # unit directions
     torch.testing.assert_close(pixels[0, 1, 6:, 5, 7], source.cam_to_world[0, 1, :3, 3])  # camera centre
@@ -68,6 +68,40 @@ def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_throug
     # a uniform colour change reaches every feature through the skip, whatever instance norm does to it
     expected = skipped.input_skip.weight[:, :3, 0, 0].sum(dim=1) * 0.3
     torch.testing.assert_close(through_skip, expected[None, :, None, None].expand_as(through_skip), atol=1e-5, rtol=1e-4)
+
+
+def _depth_model(seed: int = 0) -> SlotLifter:
+    torch.manual_seed(seed)
+    config = tiny_config()
+    return SlotLifter(dataclasses.replace(config, encoder=dataclasses.replace(config.encoder, depth_input=True))).eval()
+
+
+def test_depth_input_is_each_pixels_surface_point_and_zero_without_depth():
+    source = random_source(batch=1, views=2, height=8, width=6)
+    depth = torch.full((1, 2, 8, 6), 2.0)
+    depth[0, 1, 3, 4] = float("nan")
+    channels = depth_input(dataclasses.replace(source, depth=depth))
+    assert channels.shape == (1, 2, 4, 8, 6)
+    # pixel (row 5, col 2) of view 0: its point is 2 units in front of the camera, along its ray
+    points_cam = (channels[0, 0, :3, 5, 2] - source.cam_to_world[0, 0, :3, 3]) @ source.cam_to_world[0, 0, :3, :3]
+    expected = torch.linalg.inv(source.intrinsics[0, 0]) @ torch.tensor([2.5, 5.5, 1.0]) * 2.0
+    torch.testing.assert_close(points_cam, expected)
+    assert channels[0, 0, 3].eq(1).all() and channels[0, 1, 3, 3, 4] == 0 and channels[0, 1, :, 3, 4].eq(0).all()
+    assert depth_input(source).eq(0).all()  # no depth at all: zeros, the model still runs
+
+
+def test_depth_input_starts_as_the_rgb_model_then_reads_the_depth():
+    plain, with_depth = _model(), _depth_model(seed=1)
+    assert with_depth.load_state_dict(plain.state_dict(), strict=False).missing_keys == ["encoder.depth_stem.weight"]
+    source = random_source(batch=1, views=2)
+    measured = dataclasses.replace(source, depth=torch.rand(1, 2, 32, 32) + 1.5)
+    torch.testing.assert_close(with_depth.encode_scene(measured).features, plain.encode_scene(source).features)
+    with torch.no_grad():
+        with_depth.encoder.depth_stem.weight.normal_()
+    nearer = dataclasses.replace(measured, depth=measured.depth * 0.8)
+    assert not torch.allclose(with_depth.encode_scene(measured).features, with_depth.encode_scene(nearer).features)
+    with pytest.raises(ValueError, match="depth: expected shape"):
+        with_depth.encode_scene(dataclasses.replace(source, depth=torch.ones(1, 2, 16, 16)))
 
 
 def test_coarse_to_fine_returns_both_passes_and_chunks_agree():

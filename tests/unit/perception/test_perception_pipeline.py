@@ -371,3 +371,29 @@ def test_the_coarse_pass_never_spaces_its_rays_wider_than_16_across():
     sampling = SurfaceSampling(background_skip=0.5)
     assert [_coarse_size(size, sampling) for size in (128, 64, 32, 8)] == [32, 16, 16, 8]
     assert _coarse_size(32, SurfaceSampling(background_skip=0.5, min_coarse_size=4)) == 8
+
+
+@pytest.mark.slow
+def test_an_encoder_that_reads_depth_gets_each_cameras_measured_depth_in_model_units():
+    import torch
+
+    from slotlifter_node.model.slotlifter import SlotLifter
+
+    encoder = dataclasses.replace(PRESET.model.encoder, depth_input=True)
+    preset = dataclasses.replace(PRESET, model=dataclasses.replace(PRESET.model, encoder=encoder))
+    model = SlotLifter(preset.model).eval()
+    seen = []
+    model.encoder.register_forward_pre_hook(lambda module, args: seen.append(args[1]))
+    frames, _ = frame_set(SEPARATED, ring_cameras(preset.data.image_size[0]))  # the model's own input size
+    frames.frames["cam1"] = dataclasses.replace(frames.frames["cam1"], depth=None)
+    Perception(model, preset, PerceptionConfig(render_size=(8, 8)), SCENE_BOX).process(frames)
+    points, measured = seen[0][:, :3], seen[0][:, 3].bool()  # [V, 3, H, W], [V, H, W]
+    assert not measured[1].any()  # cam1 sent no depth
+    for view, name in ((0, "cam0"), (2, "cam2")):
+        frame = frames.frames[name]
+        expected = np.isfinite(frame.depth)
+        assert np.array_equal(measured[view].numpy(), expected)
+        # back in metres, each measured pixel's point lies at the frame's own depth along its camera's axis
+        world = SCENE_BOX.points_to_world(points[view].permute(1, 2, 0)[measured[view]].double().numpy())
+        _, z = frame.camera.project(world)
+        np.testing.assert_allclose(z, frame.depth[expected], atol=1e-4)

@@ -104,6 +104,41 @@ def test_init_from_warm_starts_a_grown_model_and_only_a_new_run(straight_run, da
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_a_depth_input_encoder_trains_on_the_source_depth(straight_run, data_dir, tmp_path):
+    config = tmp_path / "depth.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "model": {**TINY["model"], "encoder": {**TINY["model"]["encoder"], "depth_input": True}},
+                                      "train": {**TINY["train"], "depth_input_dropout": 0.5, "warmup_steps": 0}}))
+    out = tmp_path / "depth"
+    options = TrainOptions(preset="tabletop-small", data=data_dir, out=out, config=config, steps=3,
+                           init_from=straight_run / "checkpoints" / "step_0000020.pt")
+    assert train(options) == 3
+    assert _weights(latest_checkpoint(out))["encoder.depth_stem.weight"].abs().sum() > 0  # zero at the start: depth got through
+
+
+def test_depth_dropout_hides_whole_views_from_the_encoder_and_nothing_from_the_guidance():
+    from slotlifter_node.data.datasets import Batch
+    from slotlifter_node.model.presets import load_preset
+    from slotlifter_node.model.slotlifter import SlotLifter
+    from slotlifter_node.training.trainer import _encoder_view
+    from slotlifter_node.types import SourceViews
+
+    def model(depth_input: bool) -> SlotLifter:
+        tiny = {"model": {**TINY_MODEL, "encoder": {**TINY_MODEL["encoder"], "depth_input": depth_input}}}
+        return SlotLifter(load_preset("tabletop-small", tiny).model)
+
+    eye = torch.eye(4).expand(4, 3, 4, 4)
+    source = SourceViews(torch.rand(4, 3, 3, 8, 8), torch.eye(3).expand(4, 3, 3, 3), eye, torch.ones(4, 3, dtype=torch.bool), torch.ones(4, 3, 8, 8))
+    batch = Batch(("a", "b", "c", "d"), source, None, None, None, None)
+    train_cfg = load_preset("tabletop-small", {"train": {"depth_input_dropout": 0.5}}).train
+    torch.manual_seed(0)
+    seen = _encoder_view(batch, model(True), train_cfg).source.depth
+    hidden = seen.isnan().flatten(2).all(dim=-1)
+    assert torch.equal(hidden, seen.isnan().flatten(2).any(dim=-1)) and 0 < hidden.sum() < 12  # whole views, some of them
+    assert torch.isfinite(batch.source.depth).all()  # the guidance's copy keeps every view
+    assert _encoder_view(batch, model(False), train_cfg) is batch
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
 def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp_path):
     options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, split="test", out=tmp_path / "eval")
     report = evaluate(options)
