@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     o3d.utility.random.seed(0)
     model, preset, trained = load_model(args.checkpoint)
     rig = load_rig(args.rig).resized(args.size, args.size)
-    config = PerceptionConfig(render_size=(args.render_size, args.render_size), chunk_size=args.chunk_size)
+    config = PerceptionConfig(render_size=(args.render_size, args.render_size), chunk_size=args.chunk_size,
+                              slot_prob_threshold=args.slot_prob_threshold)
     # the reference: every pixel, all the model's samples, float32 (the pipeline's default before the table skip)
     reference = dataclasses.replace(config, surface_sampling=None, precision="float32")
     fine = dataclasses.replace(config, surface_sampling=SurfaceSampling(args.fine_points, background_skip=args.background_skip))
@@ -148,6 +149,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the surface-guided fine pass")
     parser.add_argument("--background-skip", type=float, default=PerceptionConfig().surface_sampling.background_skip, help="background probability above which the fine pass skips a pixel")
     parser.add_argument("--chunk-size", type=int, default=PerceptionConfig.chunk_size, help="rays per model call")
+    parser.add_argument("--slot-prob-threshold", type=float, default=PerceptionConfig.slot_prob_threshold,
+                        help="a pixel's slot probability a cloud point needs (default: PerceptionConfig's)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
     args = parser.parse_args(argv)
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])

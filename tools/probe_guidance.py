@@ -4,6 +4,7 @@ Does slot attention learn the partition sooner when the encoder reads depth?
     python tools/probe_guidance.py slot-cost --data data/tabletop-64 --scenes 25
     python tools/probe_guidance.py background --checkpoint models/slotlifter-tabletop.pt --data data/tabletop-64
     python tools/probe_guidance.py encoder-depth --data data/tabletop-64 --steps 600 --seeds 0 1
+    python tools/probe_guidance.py token-ari --checkpoint A.pt B.pt --data data/tabletop-64 --scenes 10
 
 slot-cost: scores the ground-truth token partition of val scenes with the guidance loss
 (`training.slot_guidance`) against the same partition with its largest object cut in two, and
@@ -15,6 +16,9 @@ beside the rendered one, and how much the background slot differs between scenes
 encoder-depth: trains only the encoder and slot attention of a fresh tabletop-small model on the
 slot-guidance loss (Adam 1e-3, 2 scenes a step), once with RGB input and once with depth input
 (`encoder.depth_input`), and prints slot attention's token FG-ARI on 10 val scenes every 100 steps.
+
+token-ari: slot attention's own token FG-ARI of trained checkpoints on val scenes, to tell a
+partition that slot attention lost from one that only the rendering lost.
 """
 
 from __future__ import annotations
@@ -157,11 +161,18 @@ def _token_fg_ari(model: SlotLifter, scenes) -> float:
     return float(np.mean(scores))
 
 
+def probe_token_ari(checkpoints: list[Path], data: Path, scenes: int) -> None:
+    for path in checkpoints:
+        model, preset, state = ckpt.load_checkpoint(path)
+        val = split_dataset(data, "val", preset)
+        print(f"{path} (step {state.step}): token FG-ARI {_token_fg_ari(model, [val.full_scene(i) for i in range(scenes)]):.3f} on {scenes} val scenes")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("probe", choices=["slot-cost", "background", "encoder-depth"])
+    parser.add_argument("probe", choices=["slot-cost", "background", "encoder-depth", "token-ari"])
     parser.add_argument("--data", type=Path, default=Path("data/tabletop-64"))
-    parser.add_argument("--checkpoint", type=Path, default=Path("models/slotlifter-tabletop.pt"))
+    parser.add_argument("--checkpoint", type=Path, nargs="+", default=[Path("models/slotlifter-tabletop.pt")])
     parser.add_argument("--scenes", type=int, default=None, help="scenes to probe (default: 25 val for slot-cost, 6 test for background)")
     parser.add_argument("--steps", type=int, default=600, help="encoder-depth: training steps per run (default: %(default)s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="encoder-depth: one run per seed and input (default: 0 1)")
@@ -171,8 +182,10 @@ def main() -> None:
         probe_slot_cost(args.data, args.scenes or 25)
     elif args.probe == "encoder-depth":
         probe_encoder_depth(args.data, args.steps, args.seeds)
+    elif args.probe == "token-ari":
+        probe_token_ari(args.checkpoint, args.data, args.scenes or 10)
     else:
-        probe_background(args.checkpoint, args.data, args.scenes or 6)
+        probe_background(args.checkpoint[0], args.data, args.scenes or 6)
 
 
 if __name__ == "__main__":

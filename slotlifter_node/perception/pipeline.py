@@ -55,8 +55,12 @@ class PerceptionConfig:
     """(h, w) at which depth and slot probabilities are rendered per camera."""
     opacity_threshold: float = 0.5
     """A pixel contributes a cloud point only if the rendered opacity reaches this."""
-    slot_prob_threshold: float = 0.6
-    """... and its slot's probability reaches this."""
+    slot_prob_threshold: float = 0.0
+    """... and its slot's probability reaches this (it is the argmax slot in any case). 0: the
+    shipped model's slot probabilities are soft (median 0.33 on one scene's object pixels); on 4 held-out
+    benchmark scenes 0.6 kept so few points that most slots were dropped: mask IoU 0.22 at 0.6,
+    0.41 at 0.45, 0.55 at 0.3, 0.56 at 0 (`benchmarks/perception_quality.py --scenes 4
+    --slot-prob-threshold T`, session 6)."""
     min_pixels: int = 12
     """A slot whose argmax mask covers fewer render pixels (all cameras together) is dropped."""
     plane_inlier_ratio: float = 0.6
@@ -74,28 +78,28 @@ class PerceptionConfig:
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
     The default skips the table only and keeps the labels of one pass (64x64, float32: render
-    2.48 s against 6.20 s). `fine_points` 8 renders 2.4x faster again (0.59 s against 1.45 s in
-    bfloat16). From RGB alone its masks are worse (mask IoU 0.352 against 0.365 in the session-4
-    run of the benchmark); with measured depth they are not (0.455 against 0.434)
+    2.78 s against 6.97 s). `fine_points` 8 renders 3x faster again (0.52 s against 1.60 s in
+    bfloat16). From RGB alone its masks were worse (mask IoU 0.352 against 0.365 in the session-4
+    run of the benchmark); with measured depth they are not (0.552 against 0.551, session 6)
     (benchmarks/results/perception_quality.md)."""
     precision: str = "auto"
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
-    1.7x faster (1.45 s against 2.48 s, 64x64 with the table skip) and labels at least 99.9 % of
+    1.7x faster (1.60 s against 2.78 s, 64x64 with the table skip) and labels at least 99.9 % of
     pixels as float32 does."""
     use_measured_depth: bool = True
     """Where a camera delivers a depth image (RGB-D cameras, the simulator; `perception.depth`):
     object clouds are back-projected from it inside the masks, and pixels on the table plane
     (within `cloud.plane_distance` of a RANSAC fit to the background's points) are background
     whatever the model says. Cameras without depth, and False, use the model's own (rendered)
-    depth. On 12 held-out simulated scenes, against RGB only: mask IoU 0.434 / 0.365, overlap F
-    0.716 / 0.654, F@1cm 0.466 / 0.292, Chamfer 4.4 / 13.1 mm (benchmarks/results/perception_quality.md;
+    depth. On 12 held-out simulated scenes, against RGB only: mask IoU 0.551 / 0.444, overlap F
+    0.791 / 0.691, F@1cm 0.754 / 0.540, Chamfer 3.8 / 11.2 mm (benchmarks/results/perception_quality.md;
     simulated depth has no sensor noise). A checkpoint whose encoder reads depth
     (`encoder.depth_input`) is given it too; with False it gets none."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
-    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 16 id
-    switches against 2 without, and overlap F 0.44 against 0.79 (benchmarks/results/perception_quality.md)."""
+    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
+    switches against 0 without, and overlap F 0.35 against 0.81 (benchmarks/results/perception_quality.md)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
