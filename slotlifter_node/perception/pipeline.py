@@ -205,13 +205,12 @@ class Perception:
             intrinsics=batch_tensor(intrinsics, self._device),
             cam_to_world=batch_tensor(poses, self._device),
             view_mask=torch.ones(1, len(views), dtype=torch.bool, device=self._device),
-            depth=self._model_depth(views, frame_set),
+            depth=self._model_depth(views, frame_set) if self.model.config.encoder.depth_input else None,
         )
 
     def _model_depth(self, views: list[PreparedView], frame_set: FrameSet) -> torch.Tensor | None:
         """[1, V, H, W] each camera's measured z-depth at the model's input size, model units, NaN
-        for cameras without depth (read only by encoders with `depth_input`); None when no camera
-        sent depth or `use_measured_depth` is off."""
+        for cameras without depth; None when no camera sent depth or `use_measured_depth` is off."""
         measured = {view.name: frame_set.frames[view.name].depth for view in views}
         if not self.config.use_measured_depth or all(depth is None for depth in measured.values()):
             return None

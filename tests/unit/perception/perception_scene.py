@@ -16,6 +16,7 @@ import torch
 from slotlifter_node.frames import CameraFrame, FrameSet
 from slotlifter_node.geometry.camera import Camera, look_at
 from slotlifter_node.geometry.scene_box import SceneBox
+from slotlifter_node.model.presets import PRESETS
 from slotlifter_node.types import RenderOutput, Rays, SceneEncoding, SourceViews
 
 SCENE_BOX = SceneBox(center=(0.0, 0.0, 0.1), half_extent=0.3)
@@ -103,6 +104,7 @@ class KnownSceneModel(torch.nn.Module):
     def __init__(self, spheres, num_slots: int = 8, scene_box: SceneBox = SCENE_BOX) -> None:
         super().__init__()
         self.anchor = torch.nn.Parameter(torch.zeros(1))  # so that callers can find the device
+        self.config = PRESETS["tabletop-small"].model  # read for its options (an RGB encoder), not its sizes
         self.spheres = tuple(spheres)
         self.num_slots = num_slots
         self.scene_box = scene_box
