@@ -331,6 +331,10 @@ class _Run:
         self.options, self.perception, self.bag, self.stop = options, perception, bag, stop
         self.params = options.params
         self.topic_of = {c.name: c for c in options.topics.cameras}
+        self.image_camera = {c.image_topic: c.name for c in options.topics.cameras}
+        # what an image waits for besides itself (see _on_image_arrival)
+        self.companions = {c.name: tuple(kind for kind, topic in (("camera_info", c.camera_info_topic), ("depth", c.depth_topic)) if topic)
+                           for c in options.topics.cameras}
         self.types = bag.topic_types()
         self._check_topics()
         self.tf_messages = self._read_tf_static() if options.topics.extrinsics == "tf_static" or options.passthrough else []
@@ -405,11 +409,10 @@ class _Run:
         from tqdm import tqdm
 
         cameras = self.options.topics.cameras
-        image_camera = {c.image_topic: c.name for c in cameras}
         info_camera = {c.camera_info_topic: c.name for c in cameras if c.camera_info_topic}
         depth_camera = {c.depth_topic: c.name for c in cameras if c.depth_topic}
         counts = self.bag.message_counts()
-        total = sum(counts[topic] for topic in image_camera)
+        total = sum(counts[topic] for topic in self.image_camera)
         with tqdm(desc="replay", unit="img", disable=not self.options.progress, total=total) as progress:
             for message in self._paced(self.bag.messages(self._input_topics())):
                 if message.topic in info_camera:
@@ -420,7 +423,7 @@ class _Run:
                     self.depths[depth_camera[message.topic]].add(message, messages.stamp_ns(message.message.header))
                     self._on_companion(depth_camera[message.topic], "depth", message)
                     continue
-                self._on_image_arrival(image_camera[message.topic], message)
+                self._on_image_arrival(self.image_camera[message.topic], message)
                 progress.update(1)
                 progress.set_postfix(done=len(self.records) + self.already_done, refresh=False)
                 if self.stop.requested:
@@ -446,10 +449,8 @@ class _Run:
         waiting = self.waiting.get(camera)
         if waiting is None:
             return
-        topics = self.topic_of[camera]
-        kinds = [kind for kind, topic in (("camera_info", topics.camera_info_topic), ("depth", topics.depth_topic)) if topic]
         stamp = messages.stamp_ns(waiting.message.header)
-        if all(self.companion_stamps[camera].get(kind, -1) >= stamp for kind in kinds):
+        if all(self.companion_stamps[camera].get(kind, -1) >= stamp for kind in self.companions[camera]):
             self._on_image(camera, self.waiting.pop(camera))
 
     def _paced(self, stream: Iterator[BagMessage]) -> Iterator[BagMessage]:
@@ -616,10 +617,9 @@ class _Run:
         if not self.records:
             for message in self.tf_messages:
                 self._pass_through(message, message.log_time_ns)
-        image_camera = {c.image_topic: c.name for c in self.options.topics.cameras}
         for message in inputs:
             self._pass_through(message, message.log_time_ns)
-            camera = image_camera.get(message.topic)  # None for depth images
+            camera = self.image_camera.get(message.topic)  # None for depth images
             if camera in self.camera_infos:
                 self._pass_through(self.camera_infos[camera], message.log_time_ns)
 
