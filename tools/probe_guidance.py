@@ -81,7 +81,7 @@ def probe_slot_cost(data: Path, scenes: int) -> None:
         def loss(partition: torch.Tensor, cost: float) -> float:
             attention = F.one_hot(partition, num_slots).permute(3, 0, 1, 2)[None].float()  # [1, K, V, h, w]
             source = scene.source.batched()
-            return slot_guidance_loss(attention, source, scene.source.depth[None], box, train.slot_guidance_position_weight, cost).item()
+            return slot_guidance_loss(attention, source, box, train.slot_guidance_position_weight, cost).item()
 
         truth = [loss(labels, cost) for cost in COSTS]
         if objects < num_slots - 1:
@@ -137,7 +137,7 @@ def _guidance_only_curve(data: Path, depth_input: bool, steps: int, seed: int) -
     for step in range(1, steps + 1):
         batch = collate([train[int(index)] for index in draw.integers(0, len(train), 2)])
         attention = model.encode_scene(batch.source, slot_noise=1.0).attention
-        loss = slot_guidance_loss(attention, batch.source, batch.source.depth, box, preset.train.slot_guidance_position_weight)
+        loss = slot_guidance_loss(attention, batch.source, box, preset.train.slot_guidance_position_weight)
         optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(parameters, 0.5)

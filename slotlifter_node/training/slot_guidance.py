@@ -32,11 +32,10 @@ _EPS = 1e-6
 _USAGE_OFFSET = 1e-4
 
 
-def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int]) -> tuple[Tensor, Tensor]:
+def token_targets(source: SourceViews, token_size: tuple[int, int]) -> tuple[Tensor, Tensor]:
     """What each encoder token sees: its mean colour and its surface point.
 
-    source: [B, V, ...] views; depth: [B, V, H, W] z-depth, model units (NaN = none);
-    token_size: (h, w) of the feature map. Returns colour [B, V*h*w, 3] and points
+    source: [B, V, ...] views with their depth (`source.depth`, NaN = none); token_size: (h, w) of the feature map. Returns colour [B, V*h*w, 3] and points
     [B, V*h*w, 3] in model units (NaN where the token's centre pixel has no surface).
     """
     height, width = token_size
@@ -48,21 +47,28 @@ def token_targets(source: SourceViews, depth: Tensor, token_size: tuple[int, int
     full_height, full_width = source.image_size
     rows = ((torch.arange(height) + 0.5) * full_height / height).long()
     cols = ((torch.arange(width) + 0.5) * full_width / width).long()
-    z = depth[:, :, rows][..., cols].reshape(batch, views, -1)
+    z = _measured_depth(source)[:, :, rows][..., cols].reshape(batch, views, -1)
     pixels = torch.stack(torch.meshgrid(cols + 0.5, rows + 0.5, indexing="xy"), dim=-1).reshape(-1, 2)
     origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixels.to(source.intrinsics))  # [B, V, h*w, 3]
     points = depth_points(origins, directions, source.cam_to_world, z)
     return colour, points.reshape(batch, -1, 3)
 
 
+def _measured_depth(source: SourceViews) -> Tensor:
+    """[B, V, H, W] the views' z-depth: guidance is built from what an RGB-D rig measures."""
+    if source.depth is None:
+        raise ValueError("slot guidance needs the source views' depth (SourceViews.depth is None)")
+    return source.depth
+
+
 def slot_guidance_loss(
-    attention: Tensor, source: SourceViews, depth: Tensor, box: LocalityBox, position_weight: float, slot_cost: float = 0.0
+    attention: Tensor, source: SourceViews, box: LocalityBox, position_weight: float, slot_cost: float = 0.0
 ) -> Tensor:
     """attention: [B, K, V, h, w] slot attention's last-iteration weights (softmax over the K
-    slots, slot 0 the background); depth: [B, V, H, W]. Returns a scalar: background BCE plus
+    slots, slot 0 the background); source: the views, with their depth. Returns a scalar: background BCE plus
     the object slots' colour-and-position distortion plus `slot_cost` times their usage."""
     batch, num_slots, views, height, width = attention.shape
-    colour, points = token_targets(source, depth, (height, width))
+    colour, points = token_targets(source, (height, width))
     weights = attention.reshape(batch, num_slots, -1)  # [B, K, N]
     real = source.view_mask[:, :, None].expand(-1, -1, height * width).reshape(batch, -1)
     background = ~torch.isfinite(points).all(dim=-1) | box.outside(torch.nan_to_num(points, nan=0.0))
@@ -106,18 +112,18 @@ def _distortion(share: Tensor, features: Tensor, mask: Tensor) -> Tensor:
 
 def render_guidance_loss(
     slot_probs: Tensor, attention: Tensor, rays_origins: Tensor, rays_directions: Tensor, target_depth: Tensor,
-    source: SourceViews, source_depth: Tensor, tolerance: float,
+    source: SourceViews, tolerance: float,
 ) -> Tensor:
     """Cross-entropy of the rendered slot probabilities against slot attention's (detached)
     weights at each ray's true surface point, averaged over the source views that see it.
 
     slot_probs [B, R, K]; attention [B, K, V, h, w]; rays_origins, rays_directions [B, R, 3];
-    target_depth [B, R] distance along the ray (NaN = none); source_depth [B, V, H, W] z-depth;
+    target_depth [B, R] distance along the ray (NaN = none); source: the views, with their depth;
     tolerance: model units a source view's depth may differ from the point's and still see it.
     Rays without a surface, or seen by no source view, do not count.
     """
     points = rays_origins + torch.nan_to_num(target_depth, nan=0.0)[..., None] * rays_directions  # [B, R, 3]
-    maps = [attention.detach().transpose(1, 2), torch.nan_to_num(source_depth, nan=-1.0)[:, :, None]]
+    maps = [attention.detach().transpose(1, 2), torch.nan_to_num(_measured_depth(source), nan=-1.0)[:, :, None]]
     (weights, seen_depth), visible, point_z = sample_maps(points, source, maps)  # [B, V, R, K], [B, V, R, 1], [B, V, R]
     visible = visible & ((seen_depth[..., 0] - point_z).abs() < tolerance) & torch.isfinite(target_depth)[:, None]
     share = visible.to(weights.dtype)[..., None]

@@ -155,14 +155,14 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
     if train.slot_guidance_weight > 0:
         box = LocalityBox(train.background_box, train.background_floor)
         partition = slot_guidance_loss(
-            attention.float(), batch.source, batch.source.depth, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
+            attention.float(), batch.source, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
         )
         loss = loss + train.slot_guidance_weight * partition
     if train.slot_guidance_render_weight > 0:
         rays = batch.rays
         follow = render_guidance_loss(
             output.slot_probs, attention.float(), rays.origins, rays.directions, batch.target_depth,
-            batch.source, batch.source.depth, _VISIBILITY_TOLERANCE,
+            batch.source, _VISIBILITY_TOLERANCE,
         )
         loss = loss + train.slot_guidance_render_weight * follow
     return loss
