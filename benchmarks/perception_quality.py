@@ -8,9 +8,9 @@ per camera after Hungarian matching, and the UOIS overlap precision/recall/F-mea
 share of objects at F >= 0.75; separately for scenes with touching objects. Then id switches
 over a live-rig sequence (a pick, a move, an add) and the latency per 4-camera frame set at
 each render resolution, per sampling mode and precision (the faster modes are also scored for
-quality beside the default). The baseline segments ground-truth depth. SlotLifter segments RGB;
-by default (`use_measured_depth`) its clouds come from the same depth images inside its masks, and
-depth on the table plane is background; the row "RGB only" uses the model's own depth instead.
+quality beside the default). The baseline segments ground-truth depth. SlotLifter's slots come
+from RGB; by default (`depth_segments`) the same depth images' connected surfaces above the table
+are divided among them; "slots only" keeps one object per slot; "RGB only" never reads depth.
 Writes `benchmarks/results/perception_quality.md` (with the command that made it).
 """
 
@@ -84,23 +84,21 @@ class SceneScore:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    torch.set_flush_denormal(True)
-    o3d.utility.random.seed(0)
-    model, preset, trained = load_model(args.checkpoint)
-    rig = load_rig(args.rig).resized(args.size, args.size)
+    model, preset, trained, rig = set_up(args)
     config = PerceptionConfig(render_size=(args.render_size, args.render_size), chunk_size=args.chunk_size,
                               slot_prob_threshold=args.slot_prob_threshold)
     # the reference: every pixel, all the model's samples, float32 (the pipeline's default before the table skip)
     reference = dataclasses.replace(config, surface_sampling=None, precision="float32")
-    fine = dataclasses.replace(config, surface_sampling=SurfaceSampling(args.fine_points, background_skip=args.background_skip))
+    whole_rays = dataclasses.replace(config, surface_sampling=SurfaceSampling(background_skip=args.background_skip))
     methods = {
         "SlotLifter": lambda: Perception(model, preset, config, rig),
         "RANSAC+DBSCAN (GT depth)": lambda: ClusteringBaseline(BaselineConfig(), rig.scene_box),
     }
-    # the default must show it loses nothing, the faster mode what it costs: scored beside it
+    # the default's fast sampling must show it loses nothing, the slots alone what the geometry adds
     quality_only = {
+        SLOTS_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, depth_segments=False), rig),
+        "SlotLifter, whole rays": lambda: Perception(model, preset, whole_rays, rig),
         REFERENCE: lambda: Perception(model, preset, reference, rig),
-        f"SlotLifter, {args.fine_points} fine points": lambda: Perception(model, preset, fine, rig),
         RGB_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, use_measured_depth=False), rig),
     }
     quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in {**methods, **quality_only}.items()}
@@ -120,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 REFERENCE = "SlotLifter, one pass, float32"
+SLOTS_ONLY = "SlotLifter, slots only"
 RGB_ONLY = "SlotLifter, RGB only"
 
 
@@ -146,7 +145,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--live-frame-sets", type=int, default=50, help="length of the live-rig sequence (pick, move, add)")
     parser.add_argument("--latency-repeats", type=int, default=3)
     parser.add_argument("--latency-sizes", type=int, nargs="+", default=[64, 128], help="render resolutions to time")
-    parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the surface-guided fine pass")
+    parser.add_argument("--fine-points", type=int, default=8, help="samples per ray of the fine pass in the latency table's fast modes (the pipeline's default is 8)")
     parser.add_argument("--background-skip", type=float, default=PerceptionConfig().surface_sampling.background_skip, help="background probability above which the fine pass skips a pixel")
     parser.add_argument("--chunk-size", type=int, default=PerceptionConfig.chunk_size, help="rays per model call")
     parser.add_argument("--slot-prob-threshold", type=float, default=PerceptionConfig.slot_prob_threshold,
@@ -155,6 +154,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
     return args
+
+
+def set_up(args) -> tuple[SlotLifter, object, bool, Rig]:
+    """Deterministic CPU settings, the model (and whether it is trained) and the rig at args.size."""
+    torch.set_flush_denormal(True)
+    o3d.utility.random.seed(0)
+    model, preset, trained = load_model(args.checkpoint)
+    return model, preset, trained, load_rig(args.rig).resized(args.size, args.size)
 
 
 def load_model(checkpoint: Path) -> tuple[SlotLifter, object, bool]:
@@ -170,8 +177,8 @@ def load_model(checkpoint: Path) -> tuple[SlotLifter, object, bool]:
 # ---- ground truth ---------------------------------------------------------------------------
 
 
-def held_out_frame_set(index: int, rig: Rig) -> tuple[FrameSet, SceneTruth]:
-    scene = make_scene(scene_seed(HELD_OUT_DATASET_SEED, index))
+def held_out_frame_set(index: int, rig: Rig, dataset_seed: int = HELD_OUT_DATASET_SEED) -> tuple[FrameSet, SceneTruth]:
+    scene = make_scene(scene_seed(dataset_seed, index))
     renderer = SceneRenderer(scene)
     frames, instance = {}, {}
     for camera in rig.cameras:
@@ -207,10 +214,10 @@ def touching(meshes: list[trimesh.Trimesh]) -> bool:
 # ---- scoring --------------------------------------------------------------------------------
 
 
-def score_held_out_scenes(method, rig: Rig, count: int, name: str) -> list[SceneScore]:
+def score_held_out_scenes(method, rig: Rig, count: int, name: str, dataset_seed: int = HELD_OUT_DATASET_SEED) -> list[SceneScore]:
     scores = []
     for index in tqdm(range(count), desc=f"{name}: held-out scenes", file=sys.stderr):
-        frame_set, truth = held_out_frame_set(index, rig)
+        frame_set, truth = held_out_frame_set(index, rig, dataset_seed)
         scores.append(score_scene(method.process(frame_set), truth))
     return scores
 
@@ -345,6 +352,18 @@ def summarise(scores: list[SceneScore]) -> list[str]:
     ]
 
 
+def quality_table(quality: dict[str, list[SceneScore]]) -> list[str]:
+    """Markdown rows: every method on all scenes, on those with touching objects and on the rest."""
+    lines = [
+        "| method | scenes | objects | F@1cm | F@2cm | Chamfer mm | mask IoU | overlap P | overlap R | overlap F | F>=0.75 |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, scores in quality.items():
+        for subset, chosen in (("all", scores), ("touching", [s for s in scores if s.touching]), ("separated", [s for s in scores if not s.touching])):
+            lines.append(f"| {name} | {subset} ({len(chosen)}) | " + " | ".join(summarise(chosen)) + " |")
+    return lines
+
+
 def per_camera_iou(scores: list[SceneScore]) -> dict[str, float]:
     values: dict[str, list[float]] = {}
     for o in (o for s in scores for o in s.objects):
@@ -362,16 +381,15 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         f"SlotLifter rendered at {args.render_size}x{args.render_size}. Per ground-truth object; unmatched objects score 0.",
         "F@1cm/F@2cm: 3D F-score against the visible ground-truth surface; Chamfer: median over matched objects, mm;",
         "IoU: mask IoU per camera after Hungarian matching; P/R/F: UOIS overlap measure over all pixels; F>=0.75: share of objects.",
-        "Depth: the baseline segments the ground-truth depth images. SlotLifter segments the RGB images; its clouds come from",
-        "the same depth images inside its masks, and depth on the table plane is background (`use_measured_depth`), except",
-        f"in \"{RGB_ONLY}\", which never reads depth: its clouds come from the model's rendered depth.",
+        "Depth: the baseline segments the ground-truth depth images. SlotLifter by default (`depth_segments`) takes the same",
+        "depth's connected surfaces above the table and divides each among the slots that hold a share of it, so that touching",
+        f"objects can part. \"{SLOTS_ONLY}\": one object per slot, its mask the slot's; its clouds come from the depth inside",
+        f"the masks, and depth on the table plane is background (`use_measured_depth`). \"{RGB_ONLY}\" never reads depth: its",
+        "clouds come from the model's rendered depth. SlotLifter renders with the table skip and 8 fine points per ray by",
+        "default; \"whole rays\" spends all the model's samples on every ray the skip leaves.",
         "",
-        "| method | scenes | objects | F@1cm | F@2cm | Chamfer mm | mask IoU | overlap P | overlap R | overlap F | F>=0.75 |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        *quality_table(quality),
     ]
-    for name, scores in quality.items():
-        for subset, chosen in (("all", scores), ("touching", [s for s in scores if s.touching]), ("separated", [s for s in scores if not s.touching])):
-            lines.append(f"| {name} | {subset} ({len(chosen)}) | " + " | ".join(summarise(chosen)) + " |")
     lines += ["", "Mask IoU per camera:", "", "| method | " + " | ".join(per_camera_iou(next(iter(quality.values())))) + " |"]
     lines.append("| --- " * (1 + len(per_camera_iou(next(iter(quality.values()))))) + "|")
     for name, scores in quality.items():

@@ -36,6 +36,10 @@ class SceneBox:
         """Model units per metre."""
         return 1.0 / self.half_extent
 
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: which world points (N, 3) lie inside the box."""
+        return np.all(np.abs(points - np.asarray(self.center)) <= self.half_extent, axis=-1)
+
     def points_to_model(self, points: np.ndarray | Tensor) -> np.ndarray | Tensor:
         """World points [..., 3] (metres) -> model units."""
         return (points - _like(self.center, points)) * self.scale

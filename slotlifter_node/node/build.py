@@ -56,9 +56,8 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
         model, preset, _ = load_checkpoint(checkpoint, params.device)
     except CheckpointError as error:
         raise NodeSetupError(f"parameter 'checkpoint': {error}") from None
-    config = PerceptionConfig(precision=params.precision, use_measured_depth=params.use_measured_depth)
-    if params.fine_points:
-        config = dataclasses.replace(config, surface_sampling=dataclasses.replace(config.surface_sampling, fine_points=params.fine_points))
+    config = PerceptionConfig(precision=params.precision, use_measured_depth=params.use_measured_depth, depth_segments=params.depth_segments)
+    config = dataclasses.replace(config, surface_sampling=dataclasses.replace(config.surface_sampling, fine_points=params.fine_points or None))
     if params.render_size:
         config = dataclasses.replace(config, render_size=(params.render_size,) * 2)
     return Perception(model, preset, config, rig)

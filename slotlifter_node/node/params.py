@@ -44,7 +44,8 @@ class NodeParams:
     precision: str = param("auto", "network float type; auto = bfloat16 where the device has it natively, else float32",
                            choices=("auto", "float32", "bfloat16"))
     use_measured_depth: bool = param(True, "where a camera sends depth: clouds from it, and its table pixels are background")
-    fine_points: int = param(0, "samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass", low=0, high=256)
+    fine_points: int = param(8, "samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass", low=0, high=256)
+    depth_segments: bool = param(True, "where every camera sends depth: objects are its connected surfaces above the table, divided among the slots")
     # topics (relative names; `{camera}` = camera name)
     image_topic: str = param("{camera}/image_raw", "input image topic template (sensor_msgs/Image)")
     camera_info_topic: str = param("{camera}/camera_info", "input CameraInfo topic template; overrides the rig's intrinsics")

@@ -13,12 +13,22 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import open3d as o3d
 
-from slotlifter_node.frames import FrameSet, ObjectResult, SceneObjects
+from slotlifter_node.frames import FrameSet, SceneObjects
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.scene_box import SceneBox
-from slotlifter_node.perception.clouds import Cloud, CloudConfig, clean_cloud, fit_plane, object_result, points_from_z_depth, voxel_groups
+from slotlifter_node.perception.clouds import (
+    Cloud,
+    CloudConfig,
+    clean_cloud,
+    euclidean_clusters,
+    fit_plane,
+    height_above_plane,
+    label_images,
+    object_result,
+    points_from_z_depth,
+    voxel_groups,
+)
 from slotlifter_node.perception.inputs import PerceptionInputError, validate_frame_set
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 
@@ -85,7 +95,7 @@ class ClusteringBaseline:
         return SceneObjects(
             objects=objects,
             background=background if len(background.points) else None,
-            labels=_label_images(fused, objects),
+            labels=label_images({camera.name: (camera.height, camera.width) for camera in fused.cameras}, objects),
             stamp_ns=frame_set.stamp_ns,
             sequence=frame_set.sequence,
             frame_id=frame_set.frame_id,
@@ -95,8 +105,6 @@ class ClusteringBaseline:
 
     def _fuse_depth(self, frame_set: FrameSet) -> _FusedDepth:
         clouds, camera_index, pixel_index, cameras = [], [], [], []
-        lower = np.asarray(self.scene_box.center) - self.scene_box.half_extent
-        upper = np.asarray(self.scene_box.center) + self.scene_box.half_extent
         for index, (name, frame) in enumerate(frame_set.frames.items()):
             if frame.depth is None:
                 raise PerceptionInputError(f"frame set {frame_set.sequence}, camera {name!r}: the baseline needs depth")
@@ -105,7 +113,7 @@ class ClusteringBaseline:
             if frame.image.shape[:2] != (height, width):
                 raise PerceptionInputError(f"frame set {frame_set.sequence}, camera {name!r}: depth and image sizes differ")
             points, valid = points_from_z_depth(camera, frame.depth)
-            valid &= np.all((points >= lower) & (points <= upper), axis=1)
+            valid &= self.scene_box.contains(points)
             keep = np.flatnonzero(valid)
             colors = np.asarray(frame.image).reshape(-1, 3)[keep]
             clouds.append(Cloud(points[keep], colors.astype(np.uint8), np.ones(len(keep), np.float32)))
@@ -121,30 +129,12 @@ class ClusteringBaseline:
             return np.zeros(len(fused.cloud), dtype=bool), labels
         voxels, voxel_of_point = voxel_groups(fused.cloud.points, self.config.cloud.voxel_size)
         plane = fit_plane(voxels, CloudConfig(plane_distance=self.config.plane_distance)).plane
-        height = voxels @ plane[:3] + plane[3]
-        # the cameras look down on the table: their side of the plane is "above"
-        if np.mean([camera.center @ plane[:3] + plane[3] for camera in fused.cameras]) < 0:
-            height = -height
+        height = height_above_plane(voxels, plane, np.stack([camera.center for camera in fused.cameras]))
         above = np.flatnonzero(height > self.config.min_height)
         voxel_labels = np.full(len(voxels), -1)
-        if len(above) >= self.config.cluster_min_points:
-            cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(voxels[above]))
-            voxel_labels[above] = np.asarray(cloud.cluster_dbscan(self.config.cluster_eps, self.config.cluster_min_points))
-        voxel_labels = _drop_small_clusters(voxel_labels, self.config.min_cluster_voxels)
+        voxel_labels[above] = euclidean_clusters(voxels[above], self.config.cluster_eps, self.config.cluster_min_points, self.config.min_cluster_voxels)
         table = np.abs(height) <= self.config.plane_distance
         return table[voxel_of_point], voxel_labels[voxel_of_point]
-
-
-def _drop_small_clusters(labels: np.ndarray, min_size: int) -> np.ndarray:
-    """Relabel clusters 0..n-1 in order of size, largest first, and set small ones to -1."""
-    result = np.full(len(labels), -1)
-    valid = labels >= 0
-    if not valid.any():
-        return result
-    sizes = np.bincount(labels[valid])
-    for new_label, old_label in enumerate(old for old in np.argsort(-sizes, kind="stable") if sizes[old] >= min_size):
-        result[labels == old_label] = new_label
-    return result
 
 
 def _pixel_masks(fused: _FusedDepth, members: np.ndarray) -> dict[str, np.ndarray]:
@@ -154,11 +144,3 @@ def _pixel_masks(fused: _FusedDepth, members: np.ndarray) -> dict[str, np.ndarra
         mask[fused.pixel_index[members][fused.camera_index[members] == index]] = True
         masks[camera.name] = mask.reshape(camera.height, camera.width)
     return masks
-
-
-def _label_images(fused: _FusedDepth, objects: tuple[ObjectResult, ...]) -> dict[str, np.ndarray]:
-    labels = {camera.name: np.zeros((camera.height, camera.width), dtype=np.uint16) for camera in fused.cameras}
-    for obj in objects:
-        for name, mask in obj.masks.items():
-            labels[name][mask] = obj.track_id
-    return labels

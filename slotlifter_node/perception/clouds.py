@@ -115,6 +115,39 @@ def voxel_groups(points: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.
     return centroids, voxel_of_point
 
 
+def height_above_plane(points: np.ndarray, plane: np.ndarray, viewpoints: np.ndarray) -> np.ndarray:
+    """(N,) signed distance of points (N, 3) from plane (4,), positive on the side of the
+    viewpoints (V, 3): cameras look down on the table, so their side is "above"."""
+    height = points @ plane[:3] + plane[3]
+    return -height if np.mean(viewpoints @ plane[:3] + plane[3]) < 0 else height
+
+
+def euclidean_clusters(points: np.ndarray, eps: float, min_points: int, min_size: int) -> np.ndarray:
+    """DBSCAN (open3d) on points (N, 3): (N,) cluster ids 0..n-1, largest first, -1 for noise and
+    for clusters of fewer than `min_size` points."""
+    labels = np.full(len(points), -1)
+    if len(points) >= min_points:
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        labels = np.asarray(cloud.cluster_dbscan(eps, min_points))
+    result = np.full(len(labels), -1)
+    valid = labels >= 0
+    if not valid.any():
+        return result
+    sizes = np.bincount(labels[valid])
+    for new_label, old_label in enumerate(old for old in np.argsort(-sizes, kind="stable") if sizes[old] >= min_size):
+        result[labels == old_label] = new_label
+    return result
+
+
+def label_images(shapes: dict[str, tuple[int, int]], objects) -> dict[str, np.ndarray]:
+    """camera -> (H, W) uint16 track ids of `objects` (`ObjectResult`s) painted by their masks; 0 elsewhere."""
+    labels = {name: np.zeros(shape, dtype=np.uint16) for name, shape in shapes.items()}
+    for obj in objects:
+        for name, mask in obj.masks.items():
+            labels[name][mask] = obj.track_id
+    return labels
+
+
 def clean_cloud(cloud: Cloud, config: CloudConfig) -> Cloud:
     """Voxel down-sampling (colours and confidences averaged per voxel), then outlier removal."""
     if len(cloud) == 0:

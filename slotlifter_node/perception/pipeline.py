@@ -3,8 +3,9 @@
 Stages, each timed into `SceneObjects.timings`:
     encode       check the frame set, remap images to the model's pinhole input, encode once
     render       depth, opacity and slot probabilities at every source camera (render resolution)
-    postprocess  labels at native resolution, per-slot clouds cleaned in open3d, the table
-                 plane check, track ids
+    postprocess  labels at native resolution, the table plane, objects (per slot, or with depth
+                 from every camera the measured surfaces divided among the slots:
+                 `segments.py`), clouds cleaned in open3d, track ids
 World <-> model units happen only through the `SceneBox`; everything published is in metres.
 """
 
@@ -27,6 +28,7 @@ from slotlifter_node.perception.clouds import (
     CloudConfig,
     clean_cloud,
     fit_plane,
+    label_images,
     object_result,
     points_along_rays,
     voxel_groups,
@@ -42,6 +44,7 @@ from slotlifter_node.perception.rendering import (
     render_views,
     render_views_surface_guided,
 )
+from slotlifter_node.perception.segments import MeasuredSlots, Segment, SegmentConfig, depth_segments
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
 from slotlifter_node.types import SourceViews
@@ -73,15 +76,15 @@ class PerceptionConfig:
     """Rays per model call while rendering (bounds memory). Smaller chunks keep the decoder's
     intermediates in cache: on 2 CPU cores 4096 rendered 13-16 % faster than 8192
     (benchmarks/results/bench_render_chunks.md)."""
-    surface_sampling: SurfaceSampling | None = field(default_factory=lambda: SurfaceSampling(background_skip=0.5))
+    surface_sampling: SurfaceSampling | None = field(default_factory=lambda: SurfaceSampling(fine_points=8, background_skip=0.5))
     """Render in two passes: a coarse pass finds the table and the surfaces, then the full
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
-    The default skips the table only and keeps the labels of one pass (64x64, float32: render
-    2.78 s against 6.97 s). `fine_points` 8 renders 3x faster again (0.52 s against 1.60 s in
-    bfloat16). From RGB alone its masks were worse (mask IoU 0.352 against 0.365 in the session-4
-    run of the benchmark); with measured depth they are not (0.552 against 0.551, session 6)
-    (benchmarks/results/perception_quality.md)."""
+    The default (table skip + 8 fine points, bfloat16) renders a 4-camera frame set at 64x64 in
+    0.54 s against 1.46 s with whole rays and 7.21 s for one float32 pass, 0.67 s in all, with
+    the same masks where the cameras deliver depth (mask IoU 0.863 / 0.862 / 0.863). From RGB
+    alone the fine points cost a little: mask IoU 0.427 against 0.444 with whole rays in
+    session 6 (same weights and scenes; benchmarks/results/perception_quality.md)."""
     precision: str = "auto"
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
@@ -89,18 +92,28 @@ class PerceptionConfig:
     pixels as float32 does."""
     use_measured_depth: bool = True
     """Where a camera delivers a depth image (RGB-D cameras, the simulator; `perception.depth`):
-    object clouds are back-projected from it inside the masks, and pixels on the table plane
-    (within `cloud.plane_distance` of a RANSAC fit to the background's points) are background
-    whatever the model says. Cameras without depth, and False, use the model's own (rendered)
-    depth. On 12 held-out simulated scenes, against RGB only: mask IoU 0.551 / 0.444, overlap F
-    0.791 / 0.691, F@1cm 0.754 / 0.540, Chamfer 3.8 / 11.2 mm (benchmarks/results/perception_quality.md;
-    simulated depth has no sensor noise). A checkpoint whose encoder reads depth
-    (`encoder.depth_input`) is given it too; with False it gets none."""
+    object clouds are back-projected from it, and pixels on the table plane (within
+    `cloud.plane_distance` of a RANSAC fit to the background's points) are background whatever
+    the model says. Cameras without depth, and False, use the model's own (rendered) depth. On
+    12 held-out simulated scenes, slots only (`depth_segments` off) against RGB only: mask IoU
+    0.552 / 0.427, overlap F 0.791 / 0.672, F@1cm 0.754 / 0.520, Chamfer 3.6 / 11.5 mm
+    (benchmarks/results/perception_quality.md; simulated depth has no sensor noise). A checkpoint
+    whose encoder reads depth (`encoder.depth_input`) is given it too; with False it gets none."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
-    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 24 id
-    switches against 0 without, and overlap F 0.35 against 0.81 (benchmarks/results/perception_quality.md)."""
+    Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 1 id switch
+    as without, and overlap F 0.967 against 0.972 (with `depth_segments`; slots only it gave 24
+    switches against 0 and overlap F 0.35 against 0.81 in session 6;
+    benchmarks/results/perception_quality.md)."""
+    depth_segments: bool = True
+    """Where every camera delivers depth: objects are the measured surfaces above the table,
+    split into connected clusters and divided among the slots that hold a share of each
+    (`perception.segments`). Off, or without depth: one object per slot, its mask the slot's.
+    On 12 held-out scenes, against slots only and RANSAC + DBSCAN on the same depth: mask IoU
+    0.863 / 0.552 / 0.753, overlap F 0.932 / 0.791 / 0.877, on the 9 scenes with touching
+    objects 0.916 / 0.767 / 0.851 (benchmarks/results/perception_quality.md)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
+    segments: SegmentConfig = field(default_factory=SegmentConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
 
     def __post_init__(self) -> None:
@@ -236,17 +249,30 @@ class Perception:
         table = self._table_plane(evidence)
         if table is not None:
             evidence = [e.without_table(table, self.config.cloud.plane_distance) for e in evidence]
-        num_slots = renders[0].slot_probs.shape[-1]
-        pixel_counts = sum(np.bincount(e.render_labels.ravel(), minlength=num_slots) for e in evidence)
-        candidates = [slot for slot in range(1, num_slots) if pixel_counts[slot] >= self.config.min_pixels]
-        clouds = {slot: clean_cloud(_slot_cloud(slot, evidence), self.config.cloud) for slot in candidates}
-        kept = [slot for slot in candidates if len(clouds[slot])]
-        track_ids = self.tracker.update([Detection(clouds[slot].points) for slot in kept], frame_set.sequence, frame_set.stamp_ns)
+        segments = self._segments(evidence, table)
+        clouds = [clean_cloud(segment.cloud, self.config.cloud) for segment in segments]
+        kept = [index for index, cloud in enumerate(clouds) if len(cloud)]
+        track_ids = self.tracker.update([Detection(clouds[index].points) for index in kept], frame_set.sequence, frame_set.stamp_ns)
         objects = tuple(
-            object_result(track_id, slot, clouds[slot], _native_masks(slot, evidence), _slot_confidence(slot, evidence))
-            for track_id, slot in zip(track_ids, kept)
+            object_result(track_id, segments[index].slot, clouds[index], segments[index].masks, segments[index].confidence)
+            for track_id, index in zip(track_ids, kept)
         )
-        return objects, self._background(evidence), _label_images(evidence, objects)
+        labels = label_images({e.name: e.native_labels.shape for e in evidence}, objects)
+        return objects, self._background(evidence, labels), labels
+
+    def _segments(self, evidence: list["_SlotEvidence"], table: np.ndarray | None) -> list[Segment]:
+        """Objects from the slots that cover `min_pixels`: with measured geometry where every
+        camera has depth and the table was found (`depth_segments`), else one per slot."""
+        num_slots = evidence[0].label_probs.shape[-1]
+        pixel_counts = sum(np.bincount(e.render_labels.ravel(), minlength=num_slots) for e in evidence)
+        eligible = pixel_counts >= self.config.min_pixels
+        if self.config.depth_segments and table is not None and all(e.measured is not None for e in evidence):
+            views = [MeasuredSlots(e.name, e.measured, e.measured_probs * eligible, e.native_labels.shape) for e in evidence]
+            return depth_segments(views, table, self.scene_box, self.config.cloud.voxel_size, self.config.segments)
+        return [
+            Segment(slot, _slot_cloud(slot, evidence), _native_masks(slot, evidence), _slot_confidence(slot, evidence))
+            for slot in map(int, np.flatnonzero(eligible[1:]) + 1)
+        ]
 
     def _measured(self, view: PreparedView, frame_set: FrameSet) -> MeasuredDepth | None:
         depth = frame_set.frames[view.name].depth
@@ -261,12 +287,14 @@ class Perception:
         fit = fit_plane(voxels, self.config.cloud)
         return fit.plane if fit.inlier_ratio >= self.config.plane_inlier_ratio else None
 
-    def _background(self, evidence: list["_SlotEvidence"]) -> ObjectResult | None:
-        """Slot 0 is the table by the locality constraint; publish it only if it is a plane."""
+    def _background(self, evidence: list["_SlotEvidence"], labels: dict[str, np.ndarray]) -> ObjectResult | None:
+        """Slot 0 is the table by the locality constraint; publish it only if it is a plane. Its
+        masks: every pixel no object holds (labels: camera -> (H, W) track ids)."""
         cloud = clean_cloud(_slot_cloud(0, evidence), self.config.cloud)
         if len(cloud) < 3 or fit_plane(cloud.points, self.config.cloud).inlier_ratio < self.config.plane_inlier_ratio:
             return None
-        return object_result(0, 0, cloud, _native_masks(0, evidence), _slot_confidence(0, evidence))
+        masks = {name: image == 0 for name, image in labels.items()}
+        return object_result(0, 0, cloud, masks, _slot_confidence(0, evidence))
 
 
 def _fine_pass_model(model, sampling: SurfaceSampling | None):
@@ -292,18 +320,21 @@ class _SlotEvidence:
     native_labels: np.ndarray
     cloud_points: "_LabelledPoints"
     measured: MeasuredDepth | None
+    measured_probs: np.ndarray | None
 
     @staticmethod
     def of(view: PreparedView, render: ViewRender, measured: MeasuredDepth | None, config: PerceptionConfig) -> "_SlotEvidence":
         probs = label_probabilities(render)
         native_probs = native_label_probabilities(probs, render.camera, view.native)
+        depth_probs = None
         if measured is None:
             cloud_points = _rendered_points(view, render, probs, config)
         else:
             same_size = (measured.camera.height, measured.camera.width) == native_probs.shape[:2]
             depth_probs = native_probs if same_size else native_label_probabilities(probs, render.camera, measured.camera)
+            depth_probs = depth_probs.reshape(-1, probs.shape[-1])
             cloud_points = _measured_points(measured, depth_probs, config)
-        return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_probs.argmax(axis=-1), cloud_points, measured)
+        return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_probs.argmax(axis=-1), cloud_points, measured, depth_probs)
 
     def cloud(self, slot: int) -> Cloud:
         return self.cloud_points.cloud.select(self.cloud_points.labels == slot)
@@ -375,14 +406,3 @@ def _slot_confidence(slot: int, evidence: list[_SlotEvidence]) -> float:
     """Mean label probability over the slot's render pixels in all cameras."""
     values = np.concatenate([e.label_probs[..., slot][e.render_labels == slot] for e in evidence])
     return float(values.mean()) if values.size else 0.0
-
-
-def _label_images(evidence: list[_SlotEvidence], objects: tuple[ObjectResult, ...]) -> dict[str, np.ndarray]:
-    """camera -> (H, W) uint16 track ids; background and dropped slots are 0."""
-    labels = {}
-    for e in evidence:
-        image = np.zeros(e.native_labels.shape, dtype=np.uint16)
-        for obj in objects:
-            image[e.native_labels == obj.slot] = obj.track_id
-        labels[e.name] = image
-    return labels

@@ -121,10 +121,12 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
     from slotlifter_node.node.build import load_pipeline
 
     rig = load_rig(REPO / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
-    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", use_measured_depth=False), rig)
+    perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", use_measured_depth=False,
+                                          fine_points=0, depth_segments=False), rig)
     assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
-    assert not perception.config.use_measured_depth
+    assert not perception.config.use_measured_depth and not perception.config.depth_segments
     assert perception.config.surface_sampling.fine_points is None
-    fast = load_pipeline(NodeParams(checkpoint=str(checkpoint), fine_points=8), rig)
-    assert fast.config.surface_sampling.fine_points == 8 and fast.config.surface_sampling.background_skip == 0.5
+    fast = load_pipeline(NodeParams(checkpoint=str(checkpoint), fine_points=4), rig)
+    assert fast.config.surface_sampling.fine_points == 4 and fast.config.surface_sampling.background_skip == 0.5
+    assert fast.config.depth_segments
     assert str(perception.compute_dtype) == "torch.float32"
