@@ -57,7 +57,8 @@ class ObjectResult:
     """One object (or the background) found in a frame set.
 
     track_id: id kept across frame sets (0 is reserved for the background).
-    slot: index of the model slot it came from (changes between frame sets; track_id does not).
+    slot: index of the model slot it came from (changes between frame sets; track_id does not;
+        two objects share one where measured depth shows that slot's surfaces apart).
     points: (N, 3) float32 metres in `SceneObjects.frame_id`.
     colors: (N, 3) uint8 RGB per point.
     point_confidence: (N,) float32 in [0, 1].

@@ -7,7 +7,8 @@
 uint32 track_id
 
 # Index of the model slot the object came from in this frame set. It changes between frame
-# sets; track_id does not.
+# sets; track_id does not. Two objects share a slot where depth shows that slot's surfaces
+# apart.
 uint32 slot
 
 # How sure the model is that this is one object, in [0, 1].
