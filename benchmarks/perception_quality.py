@@ -101,10 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         REFERENCE: lambda: Perception(model, preset, reference, rig),
         RGB_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, use_measured_depth=False), rig),
     }
-    quality = {name: score_held_out_scenes(make(), rig, args.scenes, name) for name, make in {**methods, **quality_only}.items()}
+    quality = {
+        name: score_held_out_scenes(make(), rig, args.scenes, name, depth_noise=args.depth_noise) for name, make in {**methods, **quality_only}.items()
+    }
     # warm start is judged on the live sequence, where consecutive frame sets are alike
     methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
-    live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name) for name, make in methods.items()}
+    live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name, args.depth_noise) for name, make in methods.items()}
     latency = {
         (size, mode): measure_latency(Perception(model, preset, dataclasses.replace(config, render_size=(size, size), **settings), rig), rig, args.latency_repeats)
         for size in args.latency_sizes
@@ -150,6 +152,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--chunk-size", type=int, default=PerceptionConfig.chunk_size, help="rays per model call")
     parser.add_argument("--slot-prob-threshold", type=float, default=PerceptionConfig.slot_prob_threshold,
                         help="a pixel's slot probability a cloud point needs (default: PerceptionConfig's)")
+    parser.add_argument("--depth-noise", type=float, default=0.0,
+                        help="Gaussian noise on every input depth image, metres of sigma at 1 m (sigma = this x z^2); 0 = exact simulated depth")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
     args = parser.parse_args(argv)
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
@@ -214,12 +218,30 @@ def touching(meshes: list[trimesh.Trimesh]) -> bool:
 # ---- scoring --------------------------------------------------------------------------------
 
 
-def score_held_out_scenes(method, rig: Rig, count: int, name: str, dataset_seed: int = HELD_OUT_DATASET_SEED) -> list[SceneScore]:
+def score_held_out_scenes(
+    method, rig: Rig, count: int, name: str, dataset_seed: int = HELD_OUT_DATASET_SEED, depth_noise: float = 0.0
+) -> list[SceneScore]:
+    """depth_noise: see `with_depth_noise`; the ground truth keeps the exact depth."""
     scores = []
     for index in tqdm(range(count), desc=f"{name}: held-out scenes", file=sys.stderr):
         frame_set, truth = held_out_frame_set(index, rig, dataset_seed)
-        scores.append(score_scene(method.process(frame_set), truth))
+        scores.append(score_scene(method.process(with_depth_noise(frame_set, depth_noise, seed=index)), truth))
     return scores
+
+
+def with_depth_noise(frame_set: FrameSet, sigma_at_1m: float, seed: int) -> FrameSet:
+    """The frame set with Gaussian noise on its depth, sigma = sigma_at_1m * z^2 (stereo depth
+    error grows with the square of the distance); 0 returns it unchanged."""
+    if sigma_at_1m <= 0:
+        return frame_set
+    rng = np.random.default_rng(seed)
+    frames = {}
+    for name, frame in frame_set.frames.items():
+        depth = frame.depth
+        if depth is not None:
+            depth = (depth + rng.normal(size=depth.shape) * sigma_at_1m * depth**2).astype(np.float32)
+        frames[name] = dataclasses.replace(frame, depth=depth)
+    return dataclasses.replace(frame_set, frames=frames)
 
 
 def match_to_truth(result: SceneObjects, instance: dict[str, np.ndarray]) -> tuple[dict[int, int], np.ndarray, list[int]]:
@@ -289,12 +311,12 @@ class LiveScore:
     scenes: tuple[SceneScore, ...]
 
 
-def run_live_sequence(method, rig: Rig, frame_sets: int, name: str) -> LiveScore:
+def run_live_sequence(method, rig: Rig, frame_sets: int, name: str, depth_noise: float = 0.0) -> LiveScore:
     live = LiveSimRig(rig, LiveRigConfig(realtime=False, seed=HELD_OUT_DATASET_SEED, frame_sets_per_change=max(1, frame_sets // 3)))
     last_id: dict[int, int] = {}
     switches, scores = 0, []
     for frame_set, _ in zip(live, tqdm(range(frame_sets), desc=f"{name}: live rig", file=sys.stderr)):
-        result = method.process(frame_set)
+        result = method.process(with_depth_noise(frame_set, depth_noise, seed=frame_set.sequence))
         truth = live.truth(frame_set.sequence)
         matches, _, _ = match_to_truth(result, truth.instance)
         for truth_id, column in matches.items():
@@ -378,6 +400,8 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         lines += [f"> **UNTRAINED MODEL**: `{args.checkpoint}` does not exist, so the SlotLifter rows score a freshly", "> initialised network. They show that the pipeline runs, not how well it segments.", ""]
     lines += [
         f"{args.scenes} held-out simulated scenes (dataset seed {HELD_OUT_DATASET_SEED}), rig `{args.rig.name}` at {args.size}x{args.size},",
+        *([f"**noisy depth**: every input depth image has Gaussian noise of sigma {args.depth_noise * 1000:g} mm x (z / 1 m)^2 (the scoring uses the exact depth),"]
+          if args.depth_noise else []),
         f"SlotLifter rendered at {args.render_size}x{args.render_size}. Per ground-truth object; unmatched objects score 0.",
         "F@1cm/F@2cm: 3D F-score against the visible ground-truth surface; Chamfer: median over matched objects, mm;",
         "IoU: mask IoU per camera after Hungarian matching; P/R/F: UOIS overlap measure over all pixels; F>=0.75: share of objects.",

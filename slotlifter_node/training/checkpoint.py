@@ -147,6 +147,21 @@ def export_half(source: str | Path, destination: str | Path) -> Path:
     return save_checkpoint(destination, model, preset, step=state.step, half=True)
 
 
+def average_weights(sources: list[str | Path], destination: str | Path) -> Path:
+    """One optimiser-free checkpoint whose float weights are the mean of those of `sources`
+    (checkpoints of one model, e.g. one fine-tune's steps: weight averaging); its step is the last
+    source's. Checkpoints of differing model configs fail naming the fields."""
+    if not sources:
+        raise CheckpointError("average_weights: no checkpoints given")
+    model, preset, state = load_checkpoint(sources[-1])
+    weights = [load_checkpoint(source, expected=preset)[0].state_dict() for source in sources[:-1]] + [model.state_dict()]
+    model.load_state_dict({
+        name: sum(w[name] for w in weights) / len(weights) if value.is_floating_point() else value
+        for name, value in weights[-1].items()
+    })
+    return save_checkpoint(destination, model, preset, step=state.step)
+
+
 def _read(path: Path, map_location) -> dict:
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")

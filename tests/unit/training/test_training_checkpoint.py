@@ -9,6 +9,7 @@ from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.training.checkpoint import (
     CheckpointError,
+    average_weights,
     capture_rng_state,
     export_half,
     load_checkpoint,
@@ -112,3 +113,20 @@ def test_weights_go_into_a_grown_model_but_not_into_another_one(tmp_path, preset
     wider = load_preset("tabletop-small", {**TINY, "model": {**TINY["model"], "slot_attention": {"num_slots": 4, "slot_dim": 24}}})
     with pytest.raises(CheckpointError, match=r"empty_slot \(checkpoint \(1, 1, 16\), model \(1, 1, 24\)\)"):
         load_weights_into(SlotLifter(wider.model), path)
+
+
+def test_averaged_weights_are_the_mean_and_other_models_are_refused(tmp_path, preset):
+    torch.manual_seed(0)
+    first, second = SlotLifter(preset.model), SlotLifter(preset.model)
+    a = save_checkpoint(tmp_path / "a.pt", first, preset, step=5)
+    b = save_checkpoint(tmp_path / "b.pt", second, preset, step=9, optimizer=build_optimizer(second.parameters(), 1e-3, 0.0))
+    averaged, _, state = load_checkpoint(average_weights([a, b], tmp_path / "mean.pt"), expected=preset)
+    assert state.step == 9 and state.optimizer is None
+    for name, tensor in averaged.state_dict().items():
+        if tensor.is_floating_point():
+            assert torch.allclose(tensor, (first.state_dict()[name] + second.state_dict()[name]) / 2), name
+
+    wider = load_preset("tabletop-small", {**TINY, "model": {**TINY["model"], "slot_attention": {"num_slots": 6, "slot_dim": 16}}})
+    other = save_checkpoint(tmp_path / "other.pt", SlotLifter(wider.model), wider, step=1)
+    with pytest.raises(CheckpointError, match="num_slots|slot_dim"):
+        average_weights([other, b], tmp_path / "bad.pt")
