@@ -69,13 +69,14 @@ def test_a_slot_that_holds_two_separate_objects_gives_one_object_each():
 
 
 def test_without_depth_from_every_camera_the_pipeline_keeps_one_object_per_slot():
+    """Two separate spheres share a slot: with depth from all cameras they would be two objects."""
     cameras = ring_cameras(96)
-    frames, _ = frame_set(TOUCHING, cameras)
+    frames, _ = frame_set(SEPARATED, cameras)
     frames.frames["cam1"] = dataclasses.replace(frames.frames["cam1"], depth=None)
-    model = KnownSceneModel(TOUCHING)
-    model.slot_of_instance = np.array([0, 1, 1])
+    model = KnownSceneModel(SEPARATED)
+    model.slot_of_instance = np.array([0, 1, 1, 2])
     result = Perception(model, PRESET, PerceptionConfig(), SCENE_BOX).process(frames)
-    assert len(result.objects) == 1
+    assert sorted(obj.slot for obj in result.objects) == [1, 2]
 
 
 def test_a_cluster_goes_to_the_slots_with_a_real_share_of_it():
