@@ -84,6 +84,8 @@ class TrainConfig:
     """How much 3D position (model units) counts against colour ([0, 1]) in that partition."""
     slot_guidance_render_weight: float = 0.0
     """Weight of the rendering part of slot guidance (rendered slots follow slot attention's)."""
+    slot_guidance_distill_weight: float = 0.0
+    """Weight of the reverse: slot attention's weights follow the rendered slots (detached)."""
     slot_guidance_slot_cost: float = 0.0
     """Price of each object slot a scene uses in that partition (k-means alone always gains by
     splitting an object over the spare slots)."""
@@ -92,6 +94,10 @@ class TrainConfig:
     depth_input_dropout: float = 0.0
     """For encoders with depth input: the chance that the encoder does not see a source view's
     depth in a training step, so that the model also serves cameras without depth."""
+    trainable: tuple[str, ...] = ()
+    """Names (prefixes, as in `model.named_parameters()`) of the parameters that train; the rest
+    stays frozen. Empty: all train. E.g. the colour path alone, so a fine-tune cannot change the
+    partition: decoder.slot_to_point, decoder.lifted_to_colour, decoder.colour_mlp."""
     ray_views: Literal["all", "source", "novel"] = "all"
     """Camera roles training rays are drawn from ('all': source and novel, as the paper samples its target views)."""
     seed: int = 0
@@ -114,7 +120,7 @@ class TrainConfig:
         )
         for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
-                     "slot_guidance_slot_cost", "slot_guidance_steps"):
+                     "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout"):

@@ -163,6 +163,8 @@ def _coerce(value: Any, annotation: Any, dotted: str) -> Any:
         return value
     if origin is tuple:
         item_types = typing.get_args(annotation)
+        if isinstance(value, (list, tuple)) and len(item_types) == 2 and item_types[1] is Ellipsis:
+            item_types = (item_types[0],) * len(value)  # tuple[T, ...]: any length
         if not isinstance(value, (list, tuple)) or len(value) != len(item_types):
             raise PresetError(f"{dotted}: expected a list of {len(item_types)} values, got {value!r}")
         return tuple(_coerce(item, item_type, f"{dotted}[{i}]") for i, (item, item_type) in enumerate(zip(value, item_types)))

@@ -81,10 +81,10 @@ class PerceptionConfig:
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
     The default (table skip + 8 fine points, bfloat16) renders a 4-camera frame set at 64x64 in
-    0.54 s against 1.46 s with whole rays and 7.21 s for one float32 pass, 0.67 s in all, with
-    the same masks where the cameras deliver depth (mask IoU 0.863 / 0.862 / 0.863). From RGB
-    alone the fine points cost a little: mask IoU 0.427 against 0.444 with whole rays in
-    session 6 (same weights and scenes; benchmarks/results/perception_quality.md)."""
+    0.73 s against 1.92 s with whole rays and 7.79 s for one float32 pass, 0.87 s in all, with
+    the same masks where the cameras deliver depth (mask IoU 0.861 / 0.859 / 0.859;
+    benchmarks/results/perception_quality.md). From RGB alone the fine points cost a little:
+    mask IoU 0.427 against 0.444 with whole rays (session-7 weights, same scenes)."""
     precision: str = "auto"
     """"float32", "bfloat16" (autocast) or "auto": bfloat16 where the device multiplies it natively
     (`slotlifter_node.precision`), float32 elsewhere. With AMX (this machine) bfloat16 renders
@@ -96,13 +96,13 @@ class PerceptionConfig:
     `cloud.plane_distance` of a RANSAC fit to the background's points) are background whatever
     the model says. Cameras without depth, and False, use the model's own (rendered) depth. On
     12 held-out simulated scenes, slots only (`depth_segments` off) against RGB only: mask IoU
-    0.552 / 0.427, overlap F 0.791 / 0.672, F@1cm 0.754 / 0.520, Chamfer 3.6 / 11.5 mm
+    0.560 / 0.440, overlap F 0.780 / 0.674, F@1cm 0.736 / 0.564, Chamfer 3.5 / 9.5 mm
     (benchmarks/results/perception_quality.md; simulated depth has no sensor noise). A checkpoint
     whose encoder reads depth (`encoder.depth_input`) is given it too; with False it gets none."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 1 id switch
-    as without, and overlap F 0.967 against 0.972 (with `depth_segments`; slots only it gave 24
+    as without, and overlap F 0.967 against 0.974 (with `depth_segments`; slots only it gave 24
     switches against 0 and overlap F 0.35 against 0.81 in session 6;
     benchmarks/results/perception_quality.md)."""
     depth_segments: bool = True
@@ -110,8 +110,8 @@ class PerceptionConfig:
     split into connected clusters and divided among the slots that hold a share of each
     (`perception.segments`). Off, or without depth: one object per slot, its mask the slot's.
     On 12 held-out scenes, against slots only and RANSAC + DBSCAN on the same depth: mask IoU
-    0.863 / 0.552 / 0.753, overlap F 0.932 / 0.791 / 0.877, on the 9 scenes with touching
-    objects 0.916 / 0.767 / 0.851 (benchmarks/results/perception_quality.md)."""
+    0.861 / 0.560 / 0.753, overlap F 0.934 / 0.780 / 0.877, on the 9 scenes with touching
+    objects 0.919 / 0.748 / 0.851 (benchmarks/results/perception_quality.md)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     segments: SegmentConfig = field(default_factory=SegmentConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)

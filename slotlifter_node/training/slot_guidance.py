@@ -12,7 +12,9 @@ of slot attention directly, with no labels, only what an RGB-D rig measures at t
   colour and 3D position (the soft k-means distortion), which on a tabletop is what objects are;
 - rendering (`render_guidance_loss`): the slot a rendered ray ends in should be the slot that
   holds its surface point in the source views that see it - so the 3D decoder inherits the
-  partition instead of waiting for reconstruction alone to discover one.
+  partition instead of waiting for reconstruction alone to discover one;
+- distillation (`attention_distill_loss`, optional): the reverse, slot attention follows the
+  rendered partition.
 
 Off (weight 0) in every paper preset.
 """
@@ -110,27 +112,44 @@ def _distortion(share: Tensor, features: Tensor, mask: Tensor) -> Tensor:
     return (share * squared).sum() / mask.sum().clamp(min=1)
 
 
-def render_guidance_loss(
-    slot_probs: Tensor, attention: Tensor, rays_origins: Tensor, rays_directions: Tensor, target_depth: Tensor,
-    source: SourceViews, tolerance: float,
-) -> Tensor:
-    """Cross-entropy of the rendered slot probabilities against slot attention's (detached)
-    weights at each ray's true surface point, averaged over the source views that see it.
+def surface_attention(
+    attention: Tensor, rays_origins: Tensor, rays_directions: Tensor, target_depth: Tensor, source: SourceViews,
+    tolerance: float,
+) -> tuple[Tensor, Tensor]:
+    """Slot attention's weights at each ray's true surface point, averaged over the source views
+    that see it (their own depth there is within `tolerance` model units of the point's).
 
-    slot_probs [B, R, K]; attention [B, K, V, h, w]; rays_origins, rays_directions [B, R, 3];
-    target_depth [B, R] distance along the ray (NaN = none); source: the views, with their depth;
-    tolerance: model units a source view's depth may differ from the point's and still see it.
-    Rays without a surface, or seen by no source view, do not count.
+    attention [B, K, V, h, w]; rays_origins, rays_directions [B, R, 3]; target_depth [B, R]
+    distance along the ray (NaN = none); source: the views, with their depth. Returns weights
+    [B, R, K] (summing to 1 where valid) and valid [B, R] bool: the ray has a surface that some
+    source view sees.
     """
     points = rays_origins + torch.nan_to_num(target_depth, nan=0.0)[..., None] * rays_directions  # [B, R, 3]
-    maps = [attention.detach().transpose(1, 2), torch.nan_to_num(_measured_depth(source), nan=-1.0)[:, :, None]]
+    maps = [attention.transpose(1, 2), torch.nan_to_num(_measured_depth(source), nan=-1.0)[:, :, None]]
     (weights, seen_depth), visible, point_z = sample_maps(points, source, maps)  # [B, V, R, K], [B, V, R, 1], [B, V, R]
     visible = visible & ((seen_depth[..., 0] - point_z).abs() < tolerance) & torch.isfinite(target_depth)[:, None]
     share = visible.to(weights.dtype)[..., None]
     count = share.sum(dim=1)  # [B, R, 1]
-    target = (share * weights).sum(dim=1) / count.clamp(min=1.0)
-    target = target / target.sum(dim=-1, keepdim=True).clamp(min=_EPS)
-    valid = count[..., 0] > 0
-    cross_entropy = -(target * torch.log(slot_probs.float().clamp(min=_EPS))).sum(dim=-1)
-    return (cross_entropy * valid).sum() / valid.sum().clamp(min=1)
+    mean = (share * weights).sum(dim=1) / count.clamp(min=1.0)
+    return mean / mean.sum(dim=-1, keepdim=True).clamp(min=_EPS), count[..., 0] > 0
 
+
+def render_guidance_loss(slot_probs: Tensor, surface: Tensor, valid: Tensor) -> Tensor:
+    """Cross-entropy of the rendered slot probabilities [B, R, K] against slot attention's
+    (detached) weights at the rays' surface points (`surface_attention`: surface [B, R, K],
+    valid [B, R]): the decoder inherits slot attention's partition."""
+    return _cross_entropy(surface.detach(), slot_probs, valid)
+
+
+def attention_distill_loss(slot_probs: Tensor, surface: Tensor, valid: Tensor) -> Tensor:
+    """The other way round: slot attention's weights at the surface points follow the
+    (detached) rendered slot probabilities. Why: once the slots have separated, the decoder
+    renders a better partition than slot attention's own (model card, session 6), so slot
+    attention may learn from it. Shapes as in `render_guidance_loss`."""
+    return _cross_entropy(slot_probs.detach(), surface, valid)
+
+
+def _cross_entropy(target: Tensor, predicted: Tensor, valid: Tensor) -> Tensor:
+    """Mean over the valid [B, R] rays of -sum_k target log predicted ([B, R, K] each)."""
+    cross_entropy = -(target.float() * torch.log(predicted.float().clamp(min=_EPS))).sum(dim=-1)
+    return (cross_entropy * valid).sum() / valid.sum().clamp(min=1)

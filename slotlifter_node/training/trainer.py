@@ -23,7 +23,12 @@ from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 
 from slotlifter_node.config import Preset, TrainConfig
-from slotlifter_node.data.datasets import Batch, SceneRayDataset, make_collate, open_scenes
+from slotlifter_node.data.datasets import (
+    Batch,
+    SceneRayDataset,
+    make_collate,
+    open_scenes,
+)
 from slotlifter_node.model.presets import load_preset, preset_to_dict
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.precision import autocast
@@ -40,7 +45,12 @@ from slotlifter_node.training.distributed import (
 from slotlifter_node.training.monitor import RunMonitor, StepLosses
 from slotlifter_node.training.optim import build_optimizer, set_learning_rate
 from slotlifter_node.training.schedules import StepSchedule, schedule_at
-from slotlifter_node.training.slot_guidance import render_guidance_loss, slot_guidance_loss
+from slotlifter_node.training.slot_guidance import (
+    attention_distill_loss,
+    render_guidance_loss,
+    slot_guidance_loss,
+    surface_attention,
+)
 from slotlifter_node.types import LocalityBox, RenderOutput
 
 RAY_ROLES = {"all": ("source", "novel"), "source": ("source",), "novel": ("novel",)}
@@ -149,7 +159,8 @@ _VISIBILITY_TOLERANCE = 0.05
 
 def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: TrainConfig, step: int) -> Tensor | None:
     """The weighted slot-guidance loss of this step, None while it is off."""
-    if step >= train.slot_guidance_steps or train.slot_guidance_weight == train.slot_guidance_render_weight == 0:
+    follow_weights = (train.slot_guidance_render_weight, train.slot_guidance_distill_weight)
+    if step >= train.slot_guidance_steps or train.slot_guidance_weight == sum(follow_weights) == 0:
         return None
     loss = torch.zeros((), device=attention.device)
     if train.slot_guidance_weight > 0:
@@ -158,13 +169,14 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
             attention.float(), batch.source, box, train.slot_guidance_position_weight, train.slot_guidance_slot_cost
         )
         loss = loss + train.slot_guidance_weight * partition
-    if train.slot_guidance_render_weight > 0:
+    if sum(follow_weights) > 0:
         rays = batch.rays
-        follow = render_guidance_loss(
-            output.slot_probs, attention.float(), rays.origins, rays.directions, batch.target_depth,
-            batch.source, _VISIBILITY_TOLERANCE,
+        surface, valid = surface_attention(
+            attention.float(), rays.origins, rays.directions, batch.target_depth, batch.source, _VISIBILITY_TOLERANCE
         )
-        loss = loss + train.slot_guidance_render_weight * follow
+        for weight, follow in zip(follow_weights, (render_guidance_loss, attention_distill_loss)):
+            if weight > 0:
+                loss = loss + weight * follow(output.slot_probs, surface, valid)
     return loss
 
 
@@ -236,7 +248,7 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
     else:
         model, _, state = ckpt.load_checkpoint(latest, map_location="cpu", expected=preset)
     model.to(context.device).train()
-    optimizer = build_optimizer(model.parameters(), preset.train.lr, preset.train.weight_decay, preset.train.optimizer)
+    optimizer = build_optimizer(trainable_parameters(model, preset.train.trainable), preset.train.lr, preset.train.weight_decay, preset.train.optimizer)
     if state is not None:
         optimizer.load_state_dict(state.optimizer)
         ckpt.restore_rng_state(state.rng)
@@ -244,6 +256,18 @@ def _model_and_optimizer(options: TrainOptions, preset: Preset, context: Distrib
         options.out.mkdir(parents=True, exist_ok=True)
         (options.out / "config.yaml").write_text(yaml.safe_dump(preset_to_dict(preset), sort_keys=False))
     return model, optimizer, 0 if state is None else state.step
+
+
+def trainable_parameters(model: nn.Module, prefixes: tuple[str, ...]) -> list[nn.Parameter]:
+    """The parameters whose names start with one of `prefixes` (all when empty); the others are
+    frozen (requires_grad False). A prefix that names no parameter is an error, not a no-op."""
+    named = dict(model.named_parameters())
+    for prefix in prefixes:
+        if not any(name.startswith(prefix) for name in named):
+            raise ValueError(f"TrainConfig.trainable: {prefix!r} names no parameter of the model (e.g. {next(iter(named))!r})")
+    for name, parameter in named.items():
+        parameter.requires_grad_(not prefixes or name.startswith(prefixes))
+    return [parameter for parameter in named.values() if parameter.requires_grad]
 
 
 def split_dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:

@@ -5,7 +5,14 @@ from dataclasses import replace
 import pytest
 import torch
 
-from slotlifter_node.training.slot_guidance import render_guidance_loss, slot_guidance_loss, slot_usage, token_targets
+from slotlifter_node.training.slot_guidance import (
+    attention_distill_loss,
+    render_guidance_loss,
+    slot_guidance_loss,
+    slot_usage,
+    surface_attention,
+    token_targets,
+)
 from slotlifter_node.types import LocalityBox, SourceViews
 
 SIZE = 16
@@ -102,16 +109,23 @@ def _rays_to_wall(source: SourceViews, pixels: torch.Tensor, wall_z: float):
     return origins[None], directions[None], (wall_z / directions[:, 2])[None]
 
 
+def _left_right_attention() -> torch.Tensor:
+    """[1, 2, 1, 4, 4]: the left half of the one view in slot 0, the right half in slot 1."""
+    attention = torch.zeros(1, 2, 1, 4, 4)
+    attention[:, 0, ..., :2] = 1.0
+    attention[:, 1, ..., 2:] = 1.0
+    return attention
+
+
 def test_render_guidance_wants_the_slot_that_holds_the_surface_point():
     source, _ = _one_view(2.0)
-    attention = torch.zeros(1, 2, 1, 4, 4)
-    attention[:, 0, ..., :2] = 1.0  # left half of the view: slot 0
-    attention[:, 1, ..., 2:] = 1.0
     origins, directions, distance = _rays_to_wall(source, torch.tensor([[2.0, 8.0], [14.0, 8.0]]), 2.0)
+    surface, valid = surface_attention(_left_right_attention(), origins, directions, distance, source, 0.05)
     right = torch.tensor([[[0.99, 0.01], [0.01, 0.99]]])
-    loss_right = render_guidance_loss(right, attention, origins, directions, distance, source, 0.05)
-    loss_wrong = render_guidance_loss(right.flip(-1), attention, origins, directions, distance, source, 0.05)
-    assert loss_right < 0.02 < 4.0 < loss_wrong
+    loss_right = render_guidance_loss(right, surface, valid)
+    loss_wrong = render_guidance_loss(right.flip(-1), surface, valid)
+    assert loss_right < 0.02
+    assert loss_wrong > 4.0
 
 
 def test_render_guidance_ignores_points_the_source_view_cannot_see():
@@ -120,6 +134,27 @@ def test_render_guidance_ignores_points_the_source_view_cannot_see():
     attention[:, 0] = 1.0
     origins, directions, distance = _rays_to_wall(source, torch.tensor([[2.0, 8.0]]), 2.0)
     wrong = torch.tensor([[[0.01, 0.99]]])
-    assert render_guidance_loss(wrong, attention, origins, directions, distance, source, 0.05) == 0
+    surface, valid = surface_attention(attention, origins, directions, distance, source, 0.05)
+    assert not valid.any() and render_guidance_loss(wrong, surface, valid) == 0
     distance[:] = float("nan")  # no surface along the ray: nothing to follow either
-    assert render_guidance_loss(wrong, attention, origins, directions, distance, _one_view(2.0)[0], 0.05) == 0
+    surface, valid = surface_attention(attention, origins, directions, distance, _one_view(2.0)[0], 0.05)
+    assert not valid.any() and render_guidance_loss(wrong, surface, valid) == 0
+
+
+def test_each_direction_moves_only_its_follower():
+    """Render guidance trains the rendering towards slot attention; distillation trains slot
+    attention towards the rendering, and the rendered probabilities get no gradient from it."""
+    source, _ = _one_view(2.0)
+    origins, directions, distance = _rays_to_wall(source, torch.tensor([[2.0, 8.0], [14.0, 8.0]]), 2.0)
+    logits = torch.zeros(1, 2, 1, 4, 4, requires_grad=True)
+    rendered = torch.tensor([[[0.9, 0.1], [0.1, 0.9]]], requires_grad=True)
+    for follow, follower, leader in ((render_guidance_loss, rendered, logits), (attention_distill_loss, logits, rendered)):
+        surface, valid = surface_attention(logits.softmax(dim=1), origins, directions, distance, source, 0.05)
+        follow(rendered, surface, valid).backward()
+        assert follower.grad.abs().sum() > 0 and (leader.grad is None or leader.grad.abs().sum() == 0)
+        logits.grad, rendered.grad = None, None
+    # a step along distillation's gradient moves the attention towards the rendered partition
+    surface, valid = surface_attention(logits.softmax(dim=1), origins, directions, distance, source, 0.05)
+    attention_distill_loss(rendered, surface, valid).backward()
+    stepped = (logits - 1.0 * logits.grad).softmax(dim=1)
+    assert stepped[0, 0, 0, 2, 0] > 0.5 > stepped[0, 0, 0, 2, 3]

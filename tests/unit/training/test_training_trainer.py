@@ -103,6 +103,33 @@ def test_init_from_warm_starts_a_grown_model_and_only_a_new_run(straight_run, da
         train(replace(options, steps=5))
 
 
+COLOUR_PATH = ["decoder.slot_to_point", "decoder.lifted_to_colour", "decoder.colour_mlp"]
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_a_colour_path_fine_tune_leaves_every_other_weight_as_it_was(straight_run, data_dir, tmp_path):
+    config = tmp_path / "colour.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "model": {**TINY["model"], "decoder": {**TINY["model"].get("decoder", {}), "lifted_colour": True}},
+                                      "train": {**TINY["train"], "trainable": COLOUR_PATH, "warmup_steps": 0}}))
+    start = straight_run / "checkpoints" / "step_0000020.pt"
+    out = tmp_path / "colour"
+    assert train(TrainOptions(preset="tabletop-small", data=data_dir, out=out, config=config, steps=3, init_from=start)) == 3
+    before, after = _weights(start), _weights(latest_checkpoint(out))
+    moved = {name for name in before if not torch.equal(before[name], after[name])}
+    assert moved and all(name.startswith(tuple(COLOUR_PATH)) for name in moved)
+    assert after["decoder.lifted_to_colour.weight"].abs().sum() > 0  # zero at the start
+
+
+def test_a_trainable_prefix_that_names_nothing_is_an_error():
+    from slotlifter_node.training.trainer import trainable_parameters
+
+    model = torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.Linear(2, 1))
+    assert trainable_parameters(model, ("1.",)) == [model[1].weight, model[1].bias]
+    assert not model[0].weight.requires_grad
+    with pytest.raises(ValueError, match="'decoder.colour' names no parameter"):
+        trainable_parameters(model, ("decoder.colour",))
+
+
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
 def test_a_depth_input_encoder_trains_on_the_source_depth(straight_run, data_dir, tmp_path):
     config = tmp_path / "depth.yaml"
@@ -203,6 +230,7 @@ def test_slot_guidance_and_adamw_train_with_a_finer_source_grid(data_dir, tmp_pa
         "train": {
             **TINY["train"], "optimizer": "adamw", "lr": 1e-3,
             "slot_guidance_weight": 1.0, "slot_guidance_position_weight": 3.0, "slot_guidance_render_weight": 1.0,
+            "slot_guidance_distill_weight": 1.0,
         },
     }
     config = tmp_path / "guided.yaml"
