@@ -5,7 +5,7 @@ train:
   lr: 5.0e-4
   warmup_steps: 100
   lr_half_life: 3000
-  max_steps: 3500
+  max_steps: 7500
   val_every: 500
   val_scenes: 6
   checkpoint_every: 500
