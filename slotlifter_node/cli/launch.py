@@ -160,10 +160,11 @@ def run_processes(args, config: LaunchConfig) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        for child in children.values():
+        # one at a time, the node first: it publishes its last results while the grasp client
+        # still listens (with every peer closing at once, a zenoh shutdown once hung in CI)
+        for role, child in children.items():
             if child.poll() is None:
                 child.send_signal(signal.SIGINT)
-        for role, child in children.items():
             try:
                 child.wait(timeout=30)
             except subprocess.TimeoutExpired:
