@@ -160,11 +160,10 @@ def run_processes(args, config: LaunchConfig) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        # one at a time, the node first: it publishes its last results while the grasp client
-        # still listens (with every peer closing at once, a zenoh shutdown once hung in CI)
-        for role, child in children.items():
+        for child in children.values():
             if child.poll() is None:
                 child.send_signal(signal.SIGINT)
+        for role, child in children.items():
             try:
                 child.wait(timeout=30)
             except subprocess.TimeoutExpired:
@@ -176,6 +175,9 @@ def run_processes(args, config: LaunchConfig) -> int:
 
 def run_role(role: str, config: LaunchConfig, params) -> int:
     """One role of a zenoh launch, in this process; runs until done or interrupted."""
+    # the launcher stops its children with SIGINT; a launcher started in the background (nohup,
+    # `&` in a script) passes SIGINT on as ignored, and Python then never raises KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from slotlifter_node import messages
     from slotlifter_node.transport.zenoh import ZenohTransport
 

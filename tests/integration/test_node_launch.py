@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import signal
 import subprocess
 import sys
 import xml.etree.ElementTree as ElementTree
@@ -111,10 +112,14 @@ def test_launch_over_zenoh_runs_one_process_per_role(checkpoint, tmp_path):
     config = tmp_path / "zenoh.yaml"
     config.write_text(f"transport: zenoh\nparameters: {{render_size: 16, inference_threads: 1}}\nrig: {{rate_hz: 4.0, width: 64, frame_sets: 3}}\n"
                       f"zenoh_endpoint: tcp/127.0.0.1:{port}\n")
+    # started as from a script's `cmd &` or nohup: SIGINT arrives ignored, and the launcher must
+    # still stop its children (each prints its summary only when it stops cleanly)
     completed = subprocess.run([sys.executable, "-m", "slotlifter_node.cli.launch", str(config), "--checkpoint", str(checkpoint)],
-                               capture_output=True, text=True, timeout=300, cwd=REPO)
+                               capture_output=True, text=True, timeout=300, cwd=REPO,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     assert completed.returncode == 0, completed.stderr
     assert "[grasp client] stamp" in completed.stdout and "[node]" in completed.stdout
+    assert "did not stop" not in completed.stderr
 
 
 def test_the_node_parameters_configure_the_pipeline(checkpoint):
