@@ -100,6 +100,11 @@ class TrainConfig:
     partition: decoder.slot_to_point, decoder.lifted_to_colour, decoder.colour_mlp."""
     ray_views: Literal["all", "source", "novel"] = "all"
     """Camera roles training rays are drawn from ('all': source and novel, as the paper samples its target views)."""
+    object_ray_fraction: float = 0.0
+    """Fraction of each scene's training rays drawn from pixels whose measured surface (target
+    depth) lies inside the locality box, i.e. on the objects; the rest are drawn uniformly. Label
+    free: depth and the box only. Drawn uniformly, about nine rays in ten land on the table, which
+    the locality box already gives the background slot, and few on the edges between objects."""
     seed: int = 0
     """Seeds the model's initialisation, the data order and the rays each step draws."""
     log_every: int = 25
@@ -123,7 +128,7 @@ class TrainConfig:
                      "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout"):
+        for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"TrainConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
 

@@ -38,7 +38,7 @@ from slotlifter_node.data.format import (
     scene_dir,
 )
 from slotlifter_node.geometry.camera import Camera
-from slotlifter_node.types import Rays, SourceViews
+from slotlifter_node.types import LocalityBox, Rays, SourceViews
 
 class SceneSource(Protocol):
     """Read access to a collection of scenes, whatever their files look like."""
@@ -193,6 +193,8 @@ class SceneRayDataset(torch.utils.data.Dataset):
     target_roles: camera roles whose pixels training rays are drawn from.
     max_source_views: use at most this many source cameras (the first ones); None = all.
     seed: with a sample's draw id, fixes which rays it draws.
+    object_rays: (fraction, box): draw this fraction of each sample's rays from pixels whose
+        target depth puts their surface inside the locality box (model units); None = all uniform.
     """
 
     def __init__(
@@ -204,7 +206,10 @@ class SceneRayDataset(torch.utils.data.Dataset):
         target_roles: Sequence[str] = ("source", "novel"),
         max_source_views: int | None = None,
         seed: int = 0,
+        object_rays: tuple[float, LocalityBox] | None = None,
     ) -> None:
+        if object_rays is not None and not 0.0 <= object_rays[0] <= 1.0:
+            raise ValueError(f"SceneRayDataset: object ray fraction must be in [0, 1], got {object_rays[0]!r}")
         self.scenes = scenes
         self.source_size = data.image_size
         self.height, self.width = data.target_size or data.image_size
@@ -213,6 +218,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         self.target_roles = tuple(target_roles)
         self.max_source_views = max_source_views
         self.seed = seed
+        self.object_rays = object_rays
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -226,13 +232,32 @@ class SceneRayDataset(torch.utils.data.Dataset):
         if not views:
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with a role in {self.target_roles}")
         pixels_per_view = self.height * self.width
-        chosen = rng.choice(len(views) * pixels_per_view, size=self.ray_batch, replace=len(views) * pixels_per_view < self.ray_batch)
+        chosen = self._draw_pixels(rng, views, meta)
         parts = [
             _target_rays(camera, images, chosen[chosen // pixels_per_view == v] % pixels_per_view, meta)
             for v, (camera, images) in enumerate(views)
         ]
         target = TargetRays(*(torch.cat(tensors) for tensors in zip(*(_fields(part) for part in parts))))
         return TrainingSample(meta.scene_id, self._source(index, meta), target)
+
+    def _draw_pixels(self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta) -> np.ndarray:
+        """ray_batch flat indices into the views' pixels, concatenated view after view."""
+        total = len(views) * self.height * self.width
+        on_objects = np.empty(0, dtype=np.int64)
+        if self.object_rays is not None and self.object_rays[0] > 0:
+            on_objects = np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta) for camera, images in views]))
+        count = round(self.object_rays[0] * self.ray_batch) if on_objects.size else 0
+        uniform = rng.choice(total, size=self.ray_batch - count, replace=total < self.ray_batch - count)
+        if not count:
+            return uniform
+        return np.concatenate([uniform, rng.choice(on_objects, size=count, replace=on_objects.size < count)])
+
+    def _inside_box(self, camera: Camera, images: ViewImages, meta: SceneMeta) -> np.ndarray:
+        """(H*W,) bool: pixels whose measured surface lies inside the locality box."""
+        rays = _target_rays(camera, images, np.arange(self.height * self.width), meta)
+        points = rays.origins + rays.directions * rays.depth[:, None]
+        finite = torch.isfinite(points).all(dim=-1)
+        return (finite & ~self.object_rays[1].outside(torch.nan_to_num(points))).numpy()
 
     def full_scene(self, index: int) -> FullScene:
         """Source views and every pixel of every camera (source and novel) of one scene."""

@@ -273,13 +273,15 @@ def trainable_parameters(model: nn.Module, prefixes: tuple[str, ...]) -> list[nn
 def split_dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
     """One split of a data set, read the way training reads it (the preset's sizes, rays and views)."""
     single_view = preset.model.lifting.view_aggregation == "single"
+    train = preset.train
     return SceneRayDataset(
         open_scenes(data_dir, split, num_source_views=preset.data.num_source_views),
         preset.data,
-        ray_batch=preset.train.ray_batch,
-        target_roles=RAY_ROLES[preset.train.ray_views],
+        ray_batch=train.ray_batch,
+        target_roles=RAY_ROLES[train.ray_views],
         max_source_views=1 if single_view else None,
-        seed=preset.train.seed,
+        seed=train.seed,
+        object_rays=(train.object_ray_fraction, LocalityBox(train.background_box, train.background_floor)) if train.object_ray_fraction else None,
     )
 
 

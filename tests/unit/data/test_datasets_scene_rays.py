@@ -9,6 +9,7 @@ import torch
 from slotlifter_node.config import DataConfig
 from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, make_collate, open_scenes
 from slotlifter_node.data.format import DatasetFormatError, read_dataset_index
+from slotlifter_node.types import LocalityBox
 from slotlifter_sim.config import GenerateConfig
 from slotlifter_sim.generate import generate_dataset
 
@@ -71,6 +72,33 @@ def test_ray_roles_restrict_where_rays_come_from(dataset_dir):
     origins = dataset[(0, 0)].target.origins
     distance_to_novel = (origins[:, None] - novel_centres[None]).norm(dim=-1).min(dim=1).values
     assert distance_to_novel.max() < 1e-4
+
+
+# the tabletop preset's locality box: the floor 1 cm above the table top leaves only the objects inside
+TABLETOP_BOX = LocalityBox(half_extent=1.0, floor=-0.35)
+
+
+def test_object_rays_land_on_objects(dataset_dir):
+    """Drawn uniformly, few rays hit an object; with object_rays every drawn-for-objects ray's
+    measured surface is inside the box, and those pixels are object pixels (instance > 0)."""
+    uniform = SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=256)
+    focused = SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=256, object_rays=(1.0, TABLETOP_BOX))
+    half = SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=256, object_rays=(0.5, TABLETOP_BOX))
+    for scene in range(2):
+        target = focused[(scene, 0)].target
+        points = target.origins + target.directions * target.depth[:, None]
+        assert not TABLETOP_BOX.outside(points).any()
+        assert (target.instance > 0).float().mean() > 0.95
+        on_objects = [(d[(scene, 0)].target.instance > 0).float().mean() for d in (uniform, half)]
+        assert on_objects[0] < 0.3 and on_objects[1] > 0.45
+
+
+def test_object_rays_off_draws_as_before(dataset_dir):
+    plain = SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=64)
+    zero = SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=64, object_rays=(0.0, TABLETOP_BOX))
+    assert torch.equal(plain[(0, 3)].target.origins, zero[(0, 3)].target.origins)
+    with pytest.raises(ValueError, match="object ray fraction"):
+        SceneRayDataset(FormatScenes(dataset_dir, "train"), DATA, ray_batch=64, object_rays=(1.5, TABLETOP_BOX))
 
 
 def test_collate_pads_views_and_masks_them(dataset_dir):
