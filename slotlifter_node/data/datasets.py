@@ -194,7 +194,8 @@ class SceneRayDataset(torch.utils.data.Dataset):
     max_source_views: use at most this many source cameras (the first ones); None = all.
     seed: with a sample's draw id, fixes which rays it draws.
     object_rays: (fraction, box): draw this fraction of each sample's rays from pixels whose
-        target depth puts their surface inside the locality box (model units); None = all uniform.
+        target depth puts their surface inside the locality box (model units), the rest uniformly
+        (all uniformly in a scene where no pixel qualifies); None = all uniform.
     """
 
     def __init__(
