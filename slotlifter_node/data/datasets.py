@@ -244,21 +244,22 @@ class SceneRayDataset(torch.utils.data.Dataset):
     def _draw_pixels(self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta) -> np.ndarray:
         """ray_batch flat indices into the views' pixels, concatenated view after view."""
         total = len(views) * self.height * self.width
+        fraction, box = self.object_rays or (0.0, None)
         on_objects = np.empty(0, dtype=np.int64)
-        if self.object_rays is not None and self.object_rays[0] > 0:
-            on_objects = np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta) for camera, images in views]))
-        count = round(self.object_rays[0] * self.ray_batch) if on_objects.size else 0
+        if fraction > 0:
+            on_objects = np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta, box) for camera, images in views]))
+        count = round(fraction * self.ray_batch) if on_objects.size else 0
         uniform = rng.choice(total, size=self.ray_batch - count, replace=total < self.ray_batch - count)
         if not count:
             return uniform
         return np.concatenate([uniform, rng.choice(on_objects, size=count, replace=on_objects.size < count)])
 
-    def _inside_box(self, camera: Camera, images: ViewImages, meta: SceneMeta) -> np.ndarray:
+    def _inside_box(self, camera: Camera, images: ViewImages, meta: SceneMeta, box: LocalityBox) -> np.ndarray:
         """(H*W,) bool: pixels whose measured surface lies inside the locality box."""
         rays = _target_rays(camera, images, np.arange(self.height * self.width), meta)
         points = rays.origins + rays.directions * rays.depth[:, None]
         finite = torch.isfinite(points).all(dim=-1)
-        return (finite & ~self.object_rays[1].outside(torch.nan_to_num(points))).numpy()
+        return (finite & ~box.outside(torch.nan_to_num(points))).numpy()
 
     def full_scene(self, index: int) -> FullScene:
         """Source views and every pixel of every camera (source and novel) of one scene."""

@@ -281,7 +281,7 @@ def split_dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset
         target_roles=RAY_ROLES[train.ray_views],
         max_source_views=1 if single_view else None,
         seed=train.seed,
-        object_rays=(train.object_ray_fraction, LocalityBox(train.background_box, train.background_floor)) if train.object_ray_fraction else None,
+        object_rays=(train.object_ray_fraction, LocalityBox(train.background_box, train.background_floor)),
     )
 
 

@@ -9,6 +9,7 @@ import torch
 from slotlifter_node.config import DataConfig
 from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, make_collate, open_scenes
 from slotlifter_node.data.format import DatasetFormatError, read_dataset_index
+from slotlifter_node.model.presets import load_preset
 from slotlifter_node.types import LocalityBox
 from slotlifter_sim.config import GenerateConfig
 from slotlifter_sim.generate import generate_dataset
@@ -74,8 +75,9 @@ def test_ray_roles_restrict_where_rays_come_from(dataset_dir):
     assert distance_to_novel.max() < 1e-4
 
 
-# the tabletop preset's locality box: the floor 1 cm above the table top leaves only the objects inside
-TABLETOP_BOX = LocalityBox(half_extent=1.0, floor=-0.35)
+# the tabletop preset's locality box: its floor, 1 cm above the table top, leaves only the objects inside
+_TABLETOP = load_preset("tabletop-small").train
+TABLETOP_BOX = LocalityBox(_TABLETOP.background_box, _TABLETOP.background_floor)
 
 
 def test_object_rays_land_on_objects(dataset_dir):
