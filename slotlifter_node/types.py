@@ -90,12 +90,14 @@ class SceneEncoding:
     features: [B, V, D_f, h, w] shared encoder feature maps.
     attention: [B, K, V, h, w] slot-attention weights of the last iteration (for pictures).
     source: the source views the encoding came from.
+    detail: [B, V, D_f, 2h, 2w] the encoder's detail map (`encoder.detail_map`), else None.
     """
 
     slots: Tensor
     features: Tensor
     attention: Tensor
     source: SourceViews
+    detail: Tensor | None = None
 
 
 @dataclass(frozen=True)

@@ -89,7 +89,7 @@ def measure(preset_name: str, chunk_size: int = DEFAULT_CHUNK) -> ModelInfo:
         view_rays = target_height * target_width
         chunk = min(chunk_size, view_rays)
         render_peaks = [_peak_live_bytes(lambda r=r: model.render_rays(encoding, synthetic_rays(preset, 1, r))) for r in _PROBE_RAYS]
-        encoding_bytes = sum(t.numel() * t.element_size() for t in (encoding.features, encoding.slots, encoding.attention))
+        encoding_bytes = sum(t.numel() * t.element_size() for t in (encoding.features, encoding.slots, encoding.attention, encoding.detail) if t is not None)
         outputs_bytes = view_rays * (3 + 1 + 1 + preset.model.num_slots) * 4  # the rendered view itself
         render_view_bytes = encoding_bytes + outputs_bytes + _at(chunk, _PROBE_RAYS, render_peaks)
 

@@ -35,6 +35,11 @@ class EncoderConfig:
     flag, through a zero-initialised stem branch: slot attention then sees geometry an RGB-D rig
     measures instead of inferring it from one view's colours. Views without depth get zeros
     (not in the paper)."""
+    detail_map: bool = False
+    """Also output a detail map at 1/2 of the input resolution (from the stem's output and the
+    up-sampled feature map, through a zero-initialised last conv) that lifting adds to what points
+    read from the 1/4 map: objects a few pixels wide have most of their pixels on a boundary, which
+    a 1/4 map blurs (not in the paper). Slot attention still reads the 1/4 map."""
 
     def __post_init__(self) -> None:
         require_positive(self, "feature_dim", "stem_width")

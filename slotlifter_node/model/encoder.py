@@ -97,9 +97,28 @@ class UpStep(nn.Module):
         return self.fuse(torch.cat([skip, self.up_conv(x)], dim=1))
 
 
+class DetailStep(nn.Module):
+    """Feature map [N, D_f, h, w] + stem output [N, C, 2h, 2w] -> detail map [N, D_f, 2h, 2w].
+
+    Its last conv starts at zero, so the map starts empty and a model trained without it
+    (`--init-from`) renders exactly as before until training fills it in."""
+
+    def __init__(self, feature_dim: int, stem_width: int):
+        super().__init__()
+        self.fuse = _ConvNormELU(feature_dim + stem_width, feature_dim)
+        self.out_conv = nn.Conv2d(feature_dim, feature_dim, 1)
+        nn.init.zeros_(self.out_conv.weight)
+        nn.init.zeros_(self.out_conv.bias)
+
+    def forward(self, features: Tensor, stem: Tensor) -> Tensor:
+        context = F.interpolate(features, size=stem.shape[-2:], mode="bilinear", align_corners=False)
+        return self.out_conv(self.fuse(torch.cat([stem, context], dim=1)))
+
+
 class ResUNetEncoder(nn.Module):
-    """[N, 9, H, W] (+ [N, 4, H, W] depth input) -> [N, D_f, ~H/4, ~W/4] (N = views of all
-    scenes; each view on its own)."""
+    """[N, 9, H, W] (+ [N, 4, H, W] depth input) -> features [N, D_f, ~H/4, ~W/4] and, with
+    `detail_map`, a detail map [N, D_f, ~H/2, ~W/2] (else None). N = views of all scenes; each
+    view on its own."""
 
     def __init__(self, config: EncoderConfig):
         super().__init__()
@@ -124,15 +143,17 @@ class ResUNetEncoder(nn.Module):
         self.depth_stem = nn.Conv2d(DEPTH_CHANNELS, config.stem_width, 7, stride=2, padding=3, bias=False) if config.depth_input else None
         if self.depth_stem is not None:
             nn.init.zeros_(self.depth_stem.weight)
+        self.detail = DetailStep(config.feature_dim, config.stem_width) if config.detail_map else None
 
-    def forward(self, x: Tensor, depth: Tensor | None = None) -> Tensor:
-        skip1 = self.stage1(self._stem(x, depth))
+    def forward(self, x: Tensor, depth: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
+        stem = self._stem(x, depth)
+        skip1 = self.stage1(stem)
         skip2 = self.stage2(skip1)
         deepest = self.stage3(skip2)
         features = self.out_conv(self.up2(self.up3(deepest, skip2), skip1))
-        if self.input_skip is None:
-            return features
-        return features + self.input_skip(F.adaptive_avg_pool2d(x, features.shape[-2:]))
+        if self.input_skip is not None:
+            features = features + self.input_skip(F.adaptive_avg_pool2d(x, features.shape[-2:]))
+        return features, None if self.detail is None else self.detail(features, stem)
 
     def _stem(self, x: Tensor, depth: Tensor | None) -> Tensor:
         if self.depth_stem is None:

@@ -12,14 +12,18 @@ from slotlifter_node.model.config import LiftingConfig
 from slotlifter_node.types import SourceViews
 
 
-def sample_views(points: Tensor, source: SourceViews, features: Tensor) -> tuple[Tensor, Tensor]:
+def sample_views(points: Tensor, source: SourceViews, features: Tensor, detail: Tensor | None = None) -> tuple[Tensor, Tensor]:
     """Bilinear RGB and features of every source view at the projections of `points`.
 
-    points [B, N, 3]; features [B, V, D_f, h, w]. Returns values [B, V, N, 3 + D_f] and
-    visibility [B, V, N] bool (in front of the camera, inside the image, view not padded).
+    points [B, N, 3]; features [B, V, D_f, h, w]; detail [B, V, D_f, h', w'] (any resolution)
+    or None, added to the features. Returns values [B, V, N, 3 + D_f] and visibility [B, V, N]
+    bool (in front of the camera, inside the image, view not padded).
     """
-    (rgb, feats), visible, _ = sample_maps(points, source, [source.images, features.to(source.images.dtype)])
-    return torch.cat([rgb, feats], dim=-1), visible
+    maps = [source.images, features.to(source.images.dtype)]
+    if detail is not None:
+        maps.append(detail.to(source.images.dtype))
+    (rgb, feats, *rest), visible, _ = sample_maps(points, source, maps)
+    return torch.cat([rgb, feats + sum(rest)], dim=-1), visible
 
 
 def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tuple[list[Tensor], Tensor, Tensor]:
@@ -53,9 +57,12 @@ class FeatureLifting(nn.Module):
         in_dim = width if config.view_aggregation == "single" else 2 * width
         self.linear = xavier_linear(in_dim, config.point_dim)
 
-    def forward(self, points: Tensor, source: SourceViews, features: Tensor, keep: Tensor | None = None) -> Tensor:
-        """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all)."""
-        values, visible = sample_views(points, source, features)
+    def forward(
+        self, points: Tensor, source: SourceViews, features: Tensor, keep: Tensor | None = None, detail: Tensor | None = None
+    ) -> Tensor:
+        """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all).
+        detail: the encoder's detail map [B, V, D_f, h', w'], or None."""
+        values, visible = sample_views(points, source, features, detail)
         weights = visible.to(values.dtype)[..., None]  # [B, V, N, 1]
         if self.config.view_aggregation == "single":  # one view: SlotLifter.encode_scene checks it
             lifted = self.linear(values[:, 0]) * weights[:, 0]

@@ -51,7 +51,8 @@ class SlotLifter(nn.Module):
         batch, views = source.batch_size, source.num_views
         pixels = encoder_input(source).flatten(0, 1)
         depth = depth_input(source).flatten(0, 1) if self.config.encoder.depth_input else None
-        features = self.encoder(pixels, depth).unflatten(0, (batch, views))  # [B, V, D_f, h, w]
+        features, detail = self.encoder(pixels, depth)
+        features = features.unflatten(0, (batch, views))  # [B, V, D_f, h, w]
         height, width = features.shape[-2:]
         tokens = features.permute(0, 1, 3, 4, 2).reshape(batch, views * height * width, -1)
         token_mask = source.view_mask[:, :, None].expand(-1, -1, height * width).reshape(batch, -1)
@@ -63,7 +64,8 @@ class SlotLifter(nn.Module):
         slots, attention = self.slot_attention(tokens, token_mask, initial)
         slots = torch.cat([self.empty_slot.expand(batch, -1, -1), slots], dim=1)
         attention = attention.reshape(batch, -1, views, height, width)
-        return SceneEncoding(slots=slots, features=features, attention=attention, source=source)
+        detail = None if detail is None else detail.unflatten(0, (batch, views))  # [B, V, D_f, 2h, 2w]
+        return SceneEncoding(slots=slots, features=features, attention=attention, source=source, detail=detail)
 
     def render_rays(
         self,
@@ -123,7 +125,7 @@ class SlotLifter(nn.Module):
         flat_points = points.reshape(batch, -1, 3)
         directions = rays.directions[:, :, None].expand_as(points).reshape(batch, -1, 3)
         point_keep = None if keep is None else keep[:, :, None].expand(-1, -1, points_per_ray).reshape(batch, -1)
-        lifted = self.lifting(flat_points, encoding.source, encoding.features, point_keep)
+        lifted = self.lifting(flat_points, encoding.source, encoding.features, point_keep, encoding.detail)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
         decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside)

@@ -22,9 +22,10 @@ torch.set_flush_denormal(True)
 
 def tiny_config(num_fine_points: int = 0, view_aggregation: str = "mean_var", slot_drop_path: float = 0.2,
                 beyond_paper: bool = False) -> ModelConfig:
-    """beyond_paper: the encoder's input skip and the decoder's lifted colour on."""
+    """beyond_paper: the encoder's input skip and detail map and the decoder's lifted colour on."""
     return ModelConfig(
-        encoder=EncoderConfig(feature_dim=16, stem_width=8, stage_widths=(8, 16, 32), stage_blocks=(1, 1, 1), input_skip=beyond_paper),
+        encoder=EncoderConfig(feature_dim=16, stem_width=8, stage_widths=(8, 16, 32), stage_blocks=(1, 1, 1), input_skip=beyond_paper,
+                              detail_map=beyond_paper),
         slot_attention=SlotAttentionConfig(num_slots=4, slot_dim=32, drop_path=slot_drop_path),
         lifting=LiftingConfig(point_dim=16, view_aggregation=view_aggregation),
         decoder=DecoderConfig(num_blocks=2, colour_hidden=16, colour_layers=2, lifted_colour=beyond_paper),

@@ -10,6 +10,7 @@ from lion_pytorch import Lion
 from model_fixtures import random_source, rays_of_view, tiny_config
 
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
+from slotlifter_node.model.lifting import sample_views
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.types import Rays, SceneEncoding, SourceViews
 
@@ -26,7 +27,8 @@ def test_shapes_of_every_stage():
     assert pixels.shape == (2, 3, 9, 32, 24)
     torch.testing.assert_close(pixels[:, :, 3:6].norm(dim=2), torch.ones(2, 3, 32, 24))  # unit directions
     torch.testing.assert_close(pixels[0, 1, 6:, 5, 7], source.cam_to_world[0, 1, :3, 3])  # camera centre
-    assert ResUNetEncoder(model.config.encoder)(pixels[0]).shape == (3, 16, 8, 6)  # 1/4 resolution
+    features, detail = ResUNetEncoder(model.config.encoder)(pixels[0])
+    assert features.shape == (3, 16, 8, 6) and detail is None  # 1/4 resolution
 
     encoding = model.encode_scene(source)
     assert encoding.features.shape == (2, 3, 16, 8, 6)
@@ -44,8 +46,10 @@ def test_shapes_of_every_stage():
 
 def test_the_options_beyond_the_paper_start_as_the_papers_model():
     plain, grown = _model(), _model(seed=1, beyond_paper=True)
-    assert set(grown.load_state_dict(plain.state_dict(), strict=False).missing_keys) == {
+    missing = set(grown.load_state_dict(plain.state_dict(), strict=False).missing_keys)
+    assert {key for key in missing if not key.startswith("encoder.detail.")} == {
         "encoder.input_skip.weight", "encoder.input_skip.bias", "decoder.lifted_to_colour.weight", "decoder.lifted_to_colour.bias"}
+    assert "encoder.detail.out_conv.weight" in missing
     source = random_source(batch=1, views=2)
     rays = rays_of_view(source, view=0).slice(0, 40)
     a, b = plain.render_rays(plain.encode_scene(source), rays), grown.render_rays(grown.encode_scene(source), rays)
@@ -61,10 +65,10 @@ def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_throug
     pixels = torch.rand(2, 9, 32, 32) * 0.2 + 0.3
     brighter = pixels.clone()
     brighter[:, :3] += 0.3  # the same scene on a lighter table
-    torch.testing.assert_close(skipped(pixels), plain(pixels))  # zero-initialised: the paper's network
+    torch.testing.assert_close(skipped(pixels)[0], plain(pixels)[0])  # zero-initialised: the paper's network
     with torch.no_grad():
         skipped.input_skip.weight.normal_()
-        through_skip = (skipped(brighter) - plain(brighter)) - (skipped(pixels) - plain(pixels))
+        through_skip = (skipped(brighter)[0] - plain(brighter)[0]) - (skipped(pixels)[0] - plain(pixels)[0])
     # a uniform colour change reaches every feature through the skip, whatever instance norm does to it
     expected = skipped.input_skip.weight[:, :3, 0, 0].sum(dim=1) * 0.3
     torch.testing.assert_close(through_skip, expected[None, :, None, None].expand_as(through_skip), atol=1e-5, rtol=1e-4)
@@ -102,6 +106,26 @@ def test_depth_input_starts_as_the_rgb_model_then_reads_the_depth():
     assert not torch.allclose(with_depth.encode_scene(measured).features, with_depth.encode_scene(nearer).features)
     with pytest.raises(ValueError, match="depth: expected shape"):
         with_depth.encode_scene(dataclasses.replace(source, depth=torch.ones(1, 2, 16, 16)))
+
+
+def test_detail_map_is_at_half_resolution_and_adds_to_what_points_read():
+    source = random_source(batch=1, views=2)  # 32x32 images: features 8x8, detail 16x16
+    model = _model(beyond_paper=True)
+    encoding = model.encode_scene(source)
+    feature_dim = model.config.feature_dim
+    assert encoding.detail.shape == (1, 2, feature_dim, 16, 16) and encoding.features.shape[-2:] == (8, 8)
+    # a point reads the feature map's value plus the detail map's, each sampled at its own resolution
+    on_surface = rays_of_view(source, view=0)
+    points = on_surface.origins + 2.0 * on_surface.directions  # one point a pixel of view 0
+    step = torch.zeros_like(encoding.detail)
+    step[..., 8:] = 1.0  # the right half of every view's detail map
+    sampled, visible = sample_views(points, source, torch.zeros_like(encoding.features), step)
+    assert visible[0, 0].all()
+    rows, columns = torch.arange(32).repeat_interleave(32), torch.arange(32).repeat(32)  # of each ray, row-major
+    inner = (rows > 0) & (rows < 31) & (columns < 31)  # the outer pixels blend with grid_sample's zero padding
+    right, left = inner & (columns >= 17), columns <= 14
+    torch.testing.assert_close(sampled[0, 0, right, 3:], torch.ones(int(right.sum()), feature_dim))
+    assert sampled[0, 0, left, 3:].abs().max() == 0
 
 
 def test_coarse_to_fine_returns_both_passes_and_chunks_agree():
