@@ -1,0 +1,3 @@
+model:
+  encoder:
+    detail_map: true
