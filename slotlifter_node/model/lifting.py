@@ -22,8 +22,10 @@ def sample_views(points: Tensor, source: SourceViews, features: Tensor, detail: 
     maps = [source.images, features.to(source.images.dtype)]
     if detail is not None:
         maps.append(detail.to(source.images.dtype))
-    (rgb, feats, *rest), visible, _ = sample_maps(points, source, maps)
-    return torch.cat([rgb, feats + sum(rest)], dim=-1), visible
+    (rgb, feats, *detail_values), visible, _ = sample_maps(points, source, maps)
+    if detail_values:
+        feats = feats + detail_values[0]
+    return torch.cat([rgb, feats], dim=-1), visible
 
 
 def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tuple[list[Tensor], Tensor, Tensor]:
