@@ -63,15 +63,19 @@ class BandScore:
     oracle_fg_ari: float | None
 
 
-def band_score(instance: np.ndarray, predicted: np.ndarray, width: int) -> BandScore:
-    """instance (H, W) ground truth (0 = background), predicted (H, W) argmax slots."""
+def band_scores(instance: np.ndarray, predicted: np.ndarray, widths: tuple[int, ...]) -> dict[int, BandScore]:
+    """instance (H, W) ground truth (0 = background), predicted (H, W) argmax slots -> a score per band width."""
     foreground = instance > 0
     target = matched_slots(instance, predicted)
-    band = foreground & (boundary_distance(instance) < width)
+    distance = boundary_distance(instance)
     wrong = foreground & (predicted != target)
-    oracle = np.where(band, target, predicted)
-    return BandScore(int(band.sum()), int(foreground.sum()), int((wrong & band).sum()), int((wrong & ~band).sum()),
-                     metrics.foreground_ari(instance, oracle))
+    scores = {}
+    for width in widths:
+        band = foreground & (distance < width)
+        oracle = np.where(band, target, predicted)
+        scores[width] = BandScore(int(band.sum()), int(foreground.sum()), int((wrong & band).sum()),
+                                  int((wrong & ~band).sum()), metrics.foreground_ari(instance, oracle))
+    return scores
 
 
 def main() -> None:
@@ -93,8 +97,9 @@ def main() -> None:
                   for view, p in rendered if view.role == "source"]
         images = [(instance, predicted) for instance, predicted in images if (instance > 0).any()]
         plain.append([metrics.foreground_ari(instance, predicted) for instance, predicted in images])
+        per_image = [band_scores(instance, predicted, BAND_WIDTHS) for instance, predicted in images]
         for width in BAND_WIDTHS:
-            scores[width].append([band_score(instance, predicted, width) for instance, predicted in images])
+            scores[width].append([image[width] for image in per_image])
     print(f"{len(plain)} scenes, FG-ARI {metrics.scene_average(plain):.3f}\n")
     print("| band width, px | share of foreground | wrong in band | wrong outside | share of errors in band | oracle FG-ARI |")
     print("| --- | --- | --- | --- | --- | --- |")

@@ -33,13 +33,13 @@ def test_band_score_counts_errors_and_the_oracle_fixes_the_band():
     predicted = np.where(instance == 2, 7, instance)  # slot 7 holds object 2, slot 1 object 1
     predicted[3, 5] = 1  # object 1 bleeds one pixel across the shared boundary
     predicted[0, 0] = 7  # a table pixel: not foreground, not counted
-    score = boundary_errors.band_score(instance, predicted, width=1)
+    score = boundary_errors.band_scores(instance, predicted, (1,))[1]
     # every object pixel touches the table or the other object except the inner 2x2 of each
     assert (score.band_px, score.foreground_px) == (24, 32)
     assert (score.wrong_in_band, score.wrong_outside) == (1, 0)
     assert score.oracle_fg_ari == 1.0
     inside = predicted.copy()
     inside[3, 6] = 1  # an error one pixel in: outside the 1 px band, inside the 2 px one
-    assert (boundary_errors.band_score(instance, inside, width=1).wrong_outside,
-            boundary_errors.band_score(instance, inside, width=2).wrong_outside) == (1, 0)
-    assert boundary_errors.band_score(instance, inside, width=1).oracle_fg_ari < 1.0
+    by_width = boundary_errors.band_scores(instance, inside, (1, 2))
+    assert (by_width[1].wrong_outside, by_width[2].wrong_outside) == (1, 0)
+    assert by_width[1].oracle_fg_ari < 1.0
