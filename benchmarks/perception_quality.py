@@ -38,6 +38,7 @@ from slotlifter_node.model.presets import PRESETS
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.perception import Perception, PerceptionConfig
 from slotlifter_node.perception.baseline import BaselineConfig, ClusteringBaseline
+from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.clouds import points_from_z_depth, voxel_groups
 from slotlifter_node.perception.rendering import SurfaceSampling
 from slotlifter_node.precision import native_bfloat16
@@ -101,6 +102,11 @@ def main(argv: list[str] | None = None) -> int:
         REFERENCE: lambda: Perception(model, preset, reference, rig),
         RGB_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, use_measured_depth=False), rig),
     }
+    # what snapping the masks to the camera images' edges adds to each
+    for name, variant in {"SlotLifter": config, SLOTS_ONLY: dataclasses.replace(config, depth_segments=False),
+                          RGB_ONLY: dataclasses.replace(config, use_measured_depth=False)}.items():
+        refined = dataclasses.replace(variant, mask_refinement=MaskRefinement())
+        quality_only[f"{name}, refined masks"] = lambda refined=refined: Perception(model, preset, refined, rig)
     quality = {
         name: score_held_out_scenes(make(), rig, args.scenes, name, depth_noise=args.depth_noise) for name, make in {**methods, **quality_only}.items()
     }
@@ -410,7 +416,8 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         f"objects can part. \"{SLOTS_ONLY}\": one object per slot, its mask the slot's; its clouds come from the depth inside",
         f"the masks, and depth on the table plane is background (`use_measured_depth`). \"{RGB_ONLY}\" never reads depth: its",
         "clouds come from the model's rendered depth. SlotLifter renders with the table skip and 8 fine points per ray by",
-        "default; \"whole rays\" spends all the model's samples on every ray the skip leaves.",
+        "default; \"whole rays\" spends all the model's samples on every ray the skip leaves. The \"refined masks\" rows snap",
+        "each camera's native-resolution labels to its image's colour edges (`mask_refinement`, off by default).",
         "",
         *quality_table(quality),
     ]

@@ -11,6 +11,7 @@
     use_measured_depth: true  # where a camera sends depth: clouds from it, and its table pixels are background
     fine_points: 8  # samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass [0, 256]
     depth_segments: true  # where every camera sends depth: objects are its connected surfaces above the table, divided among the slots
+    refine_masks: false  # snap each camera's slot masks to its image's colour edges (helps where masks come from the slots, not depth)
     image_topic: '{camera}/image_raw'  # input image topic template (sensor_msgs/Image)
     camera_info_topic: '{camera}/camera_info'  # input CameraInfo topic template; overrides the rig's intrinsics
     depth_topic: ''  # input depth topic template (sensor_msgs/Image 16UC1 mm or 32FC1 m, registered to the colour image); empty = none

@@ -17,10 +17,15 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--scenes", type=int, default=None, help="only the first N scenes of the split")
     parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     parser.add_argument("--chunk-size", type=int, default=4096, help="rays rendered at once (memory bound)")
+    parser.add_argument(
+        "--refine-masks", action="store_true",
+        help="also score the source views after snapping their slot probabilities to the camera image (refined_* metrics)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from slotlifter_node.perception.mask_refinement import MaskRefinement
     from slotlifter_node.training.evaluate import EvalOptions, evaluate
 
     render = None
@@ -38,10 +43,11 @@ def run(args) -> int:
         scenes=args.scenes,
         device=args.device,
         chunk_size=args.chunk_size,
+        refinement=MaskRefinement() if args.refine_masks else None,
     )
     report = evaluate(options, render)
     for name, value in asdict(report.summary).items():
-        print(f"{name:10s} {'n/a' if value is None else f'{value:.4f}'}")
+        print(f"{name:14s} {'n/a' if value is None else f'{value:.4f}'}")
     if args.out is not None:
         print(f"report: {args.out / 'report.json'}")
     return 0

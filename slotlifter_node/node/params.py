@@ -46,6 +46,7 @@ class NodeParams:
     use_measured_depth: bool = param(True, "where a camera sends depth: clouds from it, and its table pixels are background")
     fine_points: int = param(8, "samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass", low=0, high=256)
     depth_segments: bool = param(True, "where every camera sends depth: objects are its connected surfaces above the table, divided among the slots")
+    refine_masks: bool = param(False, "snap each camera's slot masks to its image's colour edges (helps where masks come from the slots, not depth)")
     # topics (relative names; `{camera}` = camera name)
     image_topic: str = param("{camera}/image_raw", "input image topic template (sensor_msgs/Image)")
     camera_info_topic: str = param("{camera}/camera_info", "input CameraInfo topic template; overrides the rig's intrinsics")

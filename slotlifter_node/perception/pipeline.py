@@ -3,7 +3,8 @@
 Stages, each timed into `SceneObjects.timings`:
     encode       check the frame set, remap images to the model's pinhole input, encode once
     render       depth, opacity and slot probabilities at every source camera (render resolution)
-    postprocess  labels at native resolution, the table plane, objects (per slot, or with depth
+    postprocess  labels at native resolution (optionally snapped to each camera image's edges:
+                 `mask_refinement`), the table plane, objects (per slot, or with depth
                  from every camera the measured surfaces divided among the slots:
                  `segments.py`), clouds cleaned in open3d, track ids
 World <-> model units happen only through the `SceneBox`; everything published is in metres.
@@ -35,6 +36,7 @@ from slotlifter_node.perception.clouds import (
 )
 from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized, pinhole_depth
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
+from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
 from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
 from slotlifter_node.perception.rendering import (
     RayInterval,
@@ -112,6 +114,17 @@ class PerceptionConfig:
     On 12 held-out scenes, against slots only and RANSAC + DBSCAN on the same depth: mask IoU
     0.861 / 0.560 / 0.753, overlap F 0.934 / 0.780 / 0.877, on the 9 scenes with touching
     objects 0.919 / 0.748 / 0.851 (benchmarks/results/perception_quality.md)."""
+    mask_refinement: MaskRefinement | None = None
+    """Snap each camera's native-resolution labels to its image's colour edges
+    (`perception.mask_refinement`); the clouds keep the model's labels, which agree with its
+    depth. None (the default): labels as rendered. It helps where masks come from the slots: on 12
+    held-out scenes mask IoU 0.440 -> 0.525 and overlap F 0.674 -> 0.732 from RGB alone, slots only
+    0.560 -> 0.595 and 0.780 -> 0.801; with `depth_segments` the masks come from the measured
+    surfaces and nothing changes (benchmarks/results/perception_quality.md). Off because it costs
+    more than the rest of the pipeline: 1.76 s for four 128x128 cameras on the 2 cores (median of
+    5 `refine_probabilities` calls, 9 slots). Refining the render-resolution probabilities
+    instead, clouds included, cost F@1cm (0.919 -> 0.899 with depth segments, 0.564 -> 0.512 from
+    RGB alone; session 12 of the model card)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     segments: SegmentConfig = field(default_factory=SegmentConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
@@ -334,6 +347,8 @@ class _SlotEvidence:
             depth_probs = native_probs if same_size else native_label_probabilities(probs, render.camera, measured.camera)
             depth_probs = depth_probs.reshape(-1, probs.shape[-1])
             cloud_points = _measured_points(measured, depth_probs, config)
+        if config.mask_refinement is not None:
+            native_probs = _refined(native_probs, view.native_image, config.mask_refinement)
         return _SlotEvidence(view.name, probs.argmax(axis=-1), probs, native_probs.argmax(axis=-1), cloud_points, measured, depth_probs)
 
     def cloud(self, slot: int) -> Cloud:
@@ -386,6 +401,13 @@ def _measured_points(measured: MeasuredDepth, probs: np.ndarray, config: Percept
     keep = measured.valid & (label_prob >= config.slot_prob_threshold)
     cloud = Cloud(measured.points[keep], measured.colors[keep], label_prob[keep].astype(np.float32))
     return _LabelledPoints(cloud, labels[keep])
+
+
+def _refined(probs: np.ndarray, image: np.ndarray, refinement: MaskRefinement) -> np.ndarray:
+    """(H, W, K) label probabilities refined with the (H, W, 3) uint8 camera image of the same pixels."""
+    rgb = torch.from_numpy(image.astype(np.float32) / 255.0).permute(2, 0, 1)[None]
+    refined = refine_probabilities(torch.from_numpy(np.ascontiguousarray(probs, dtype=np.float32)).permute(2, 0, 1)[None], rgb, refinement)
+    return refined[0].permute(1, 2, 0).numpy()
 
 
 def _at_labels(values: np.ndarray, labels: np.ndarray) -> np.ndarray:

@@ -3,7 +3,9 @@
 Input (source) views give ARI, FG-ARI and mIoU of the segmentation; novel views give PSNR and
 SSIM of the colours and NV-ARI, NV-FG-ARI and NV-mIoU. The predicted segment of a pixel is its
 argmax slot; scores are per image, averaged per scene, then over scenes. The trainer's
-validation uses the same code on a few val scenes.
+validation uses the same code on a few val scenes. With a `MaskRefinement`, the source views are
+also scored after snapping their slot probabilities to the camera image's edges (the refined_*
+metrics); novel views have no camera image, so their scores are the model's alone.
 """
 
 from __future__ import annotations
@@ -21,20 +23,23 @@ from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, 
 from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig, load_rig
+from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
-from slotlifter_node.training.visualize import panel, save_png
+from slotlifter_node.training.visualize import colour_labels, panel, save_png
 from slotlifter_node.types import SceneEncoding
 
 
 @dataclass(frozen=True, eq=False)
 class ViewPrediction:
     """What the model rendered for one full view: rgb (H, W, 3) in [0, 1], depth (H, W) model
-    units, segmentation (H, W) int argmax slot (0 = the background slot)."""
+    units, segmentation (H, W) int argmax slot (0 = the background slot); refined_segmentation
+    the same after `refine_probabilities` with the view's camera image (None when not refined)."""
 
     rgb: np.ndarray
     depth: np.ndarray
     segmentation: np.ndarray
+    refined_segmentation: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,9 @@ class SceneScores:
     ari: tuple[float | None, ...]
     fg_ari: tuple[float | None, ...]
     miou: tuple[float | None, ...]
+    refined_ari: tuple[float | None, ...] = ()
+    refined_fg_ari: tuple[float | None, ...] = ()
+    refined_miou: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -65,34 +73,56 @@ class MetricSummary:
     ari: float | None
     fg_ari: float | None
     miou: float | None
+    refined_ari: float | None = None
+    refined_fg_ari: float | None = None
+    refined_miou: float | None = None
 
 
 @torch.no_grad()
-def render_view(model, encoding: SceneEncoding, view: FullView, near: float, far: float, chunk_size: int) -> ViewPrediction:
-    """Render every pixel of `view` from a batch-of-one encoding (model in eval mode)."""
+def render_view(
+    model, encoding: SceneEncoding, view: FullView, near: float, far: float, chunk_size: int, refinement: MaskRefinement | None = None
+) -> ViewPrediction:
+    """Render every pixel of `view` from a batch-of-one encoding (model in eval mode); with
+    `refinement`, also refine its slot probabilities with the view's ground-truth image (the
+    camera image, for a source view)."""
     rays = view.target.rays(near, far).to(encoding.slots.device)
     output = model.render_rays(encoding, rays, chunk_size=chunk_size)
     shape = (view.height, view.width)
+    slot_probs = output.slot_probs[0].float().reshape(*shape, -1)  # [H, W, K]
+    refined = None
+    if refinement is not None:
+        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None].to(slot_probs.device)
+        refined = refine_probabilities(slot_probs.permute(2, 0, 1)[None], image, refinement)[0].argmax(dim=0).cpu().numpy()
     return ViewPrediction(
         rgb=output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
         depth=output.depth[0].float().cpu().numpy().reshape(shape),
-        segmentation=output.slot_probs[0].argmax(dim=-1).cpu().numpy().reshape(shape),
+        segmentation=slot_probs.argmax(dim=-1).cpu().numpy(),
+        refined_segmentation=refined,
     )
 
 
 @torch.no_grad()
 def score_scene(
-    model, scene: FullScene, near: float, far: float, *, chunk_size: int = 4096, views_per_role: int | None = None
+    model,
+    scene: FullScene,
+    near: float,
+    far: float,
+    *,
+    chunk_size: int = 4096,
+    views_per_role: int | None = None,
+    refinement: MaskRefinement | None = None,
 ) -> tuple[SceneScores, list[tuple[FullView, ViewPrediction]]]:
     """Scores of one scene and the renders they came from.
 
     views_per_role: score only the first this many source and novel views (cheap validation).
+    refinement: also score the source views' refined segmentation (the refined_* scores).
     """
     device = next(model.parameters()).device
     encoding = model.encode_scene(scene.source.batched().to(device))
     source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
-    rendered = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in source_views + novel_views]
+    rendered = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
+    rendered += [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
     source_part, novel_part = rendered[: len(source_views)], rendered[len(source_views) :]
 
     def gt_rgb(view: FullView) -> torch.Tensor:
@@ -112,6 +142,13 @@ def score_scene(
         fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.segmentation) for v, p in source_part),
         miou=tuple(metrics.matched_miou(gt_instance(v), p.segmentation) for v, p in source_part),
     )
+    if refinement is not None:
+        scores = replace(
+            scores,
+            refined_ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.refined_segmentation) for v, p in source_part),
+            refined_fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.refined_segmentation) for v, p in source_part),
+            refined_miou=tuple(metrics.matched_miou(gt_instance(v), p.refined_segmentation) for v, p in source_part),
+        )
     return scores, rendered
 
 
@@ -171,6 +208,8 @@ class EvalOptions:
     """Evaluate only the first this many scenes of the split (None = all)."""
     device: str = "cpu"
     chunk_size: int = 4096
+    refinement: MaskRefinement | None = None
+    """Also score the source views' segmentation refined with their camera images."""
 
 
 @dataclass(frozen=True)
@@ -181,6 +220,7 @@ class EvalReport:
     data: str
     split: str
     rig: str | None
+    refinement: MaskRefinement | None
     summary: MetricSummary
     scenes: tuple[SceneScores, ...]
 
@@ -199,7 +239,9 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
     count = len(dataset) if options.scenes is None else min(options.scenes, len(dataset))
     scores = []
     for index in tqdm(range(count), desc=f"eval {options.split}", unit="scene"):
-        scene_scores, rendered = score_scene(model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size)
+        scene_scores, rendered = score_scene(
+            model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size, refinement=options.refinement
+        )
         scores.append(scene_scores)
         if options.out is not None:
             save_png(options.out / "panels" / f"{scene_scores.scene_id}.png", _scene_panel(rendered, dataset.near, dataset.far))
@@ -210,6 +252,7 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
         data=str(options.data),
         split=options.split,
         rig=None if options.rig is None else str(options.rig),
+        refinement=options.refinement,
         summary=summarise(scores),
         scenes=tuple(scores),
     )
@@ -229,9 +272,15 @@ def _eval_dataset(options: EvalOptions, preset, render: Callable | None) -> Scen
 
 
 def _scene_panel(rendered: list[tuple[FullView, ViewPrediction]], near: float, far: float) -> np.ndarray:
-    """One panel row per view (source views first), stacked."""
+    """One panel row per view (source views first), stacked; with refinement a fifth column shows
+    the refined segmentation (black for novel views, which have none)."""
     rows = [
         panel(view.target.rgb.numpy().reshape(view.height, view.width, 3), p.rgb, p.depth, p.segmentation, near, far)
         for view, p in rendered
     ]
+    if any(p.refined_segmentation is not None for _, p in rendered):
+        rows = [
+            np.concatenate([row, np.zeros_like(row[:, : view.width]) if p.refined_segmentation is None else colour_labels(p.refined_segmentation)], axis=1)
+            for row, (view, p) in zip(rows, rendered)
+        ]
     return np.concatenate(rows, axis=0)

@@ -127,11 +127,12 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
 
     rig = load_rig(REPO / "calibration" / "rigs" / "sim-tabletop-4cam.yaml")
     perception = load_pipeline(NodeParams(checkpoint=str(checkpoint), render_size=32, precision="float32", use_measured_depth=False,
-                                          fine_points=0, depth_segments=False), rig)
+                                          fine_points=0, depth_segments=False, refine_masks=True), rig)
     assert perception.config.render_size == (32, 32) and perception.config.precision == "float32"
     assert not perception.config.use_measured_depth and not perception.config.depth_segments
+    assert perception.config.mask_refinement is not None
     assert perception.config.surface_sampling.fine_points is None
     fast = load_pipeline(NodeParams(checkpoint=str(checkpoint), fine_points=4), rig)
     assert fast.config.surface_sampling.fine_points == 4 and fast.config.surface_sampling.background_skip == 0.5
-    assert fast.config.depth_segments
+    assert fast.config.depth_segments and fast.config.mask_refinement is None
     assert str(perception.compute_dtype) == "torch.float32"

@@ -19,6 +19,7 @@ from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import load_rig
 from slotlifter_node.model.presets import PRESETS
 from slotlifter_node.perception import Perception, PerceptionConfig, PerceptionInputError
+from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.rendering import RayInterval, SurfaceSampling, render_views, render_views_surface_guided
 
 PRESET = PRESETS["tabletop-small"]
@@ -95,6 +96,17 @@ def test_measured_depth_takes_the_table_out_of_masks_that_bleed_onto_it():
         assert np.percentile(surface_error(obj.points, SEPARATED[index - 1]), 95) < 0.002
     assert refined.background is not None and np.abs(refined.background.points[:, 2]).max() < 0.002
     assert all((labels[truth[name] == 0] == 0).mean() > 0.99 for name, labels in refined.labels.items())
+
+
+def test_mask_refinement_takes_the_bleed_out_of_masks_from_rgb_alone():
+    """The same too-large spheres, no depth read: the camera images' colour edges pull the masks back."""
+    cameras = ring_cameras(96)
+    frames, truth = frame_set(SEPARATED, cameras)
+    model = KnownSceneModel(tuple(dataclasses.replace(s, radius=s.radius + 0.015) for s in SEPARATED))
+    rgb_only = PerceptionConfig(use_measured_depth=False)
+    bleeding = Perception(model, PRESET, rgb_only, SCENE_BOX).process(frames)
+    refined = Perception(model, PRESET, dataclasses.replace(rgb_only, mask_refinement=MaskRefinement()), SCENE_BOX).process(frames)
+    assert mean_mask_iou(bleeding, truth) < 0.6 and mean_mask_iou(refined, truth) > 0.8
 
 
 def test_native_masks_match_the_truth_and_labels_carry_track_ids(scene):

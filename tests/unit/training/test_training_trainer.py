@@ -14,6 +14,7 @@ import pytest
 import torch
 import yaml
 
+from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.training.evaluate import EvalOptions, evaluate
 from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
 from slotlifter_node.types import RenderOutput
@@ -167,14 +168,18 @@ def test_depth_dropout_hides_whole_views_from_the_encoder_and_nothing_from_the_g
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
 def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp_path):
-    options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, split="test", out=tmp_path / "eval")
+    options = EvalOptions(
+        checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, split="test", out=tmp_path / "eval", refinement=MaskRefinement()
+    )
     report = evaluate(options)
     assert report.step == 20 and len(report.scenes) == 1
     scene = report.scenes[0]
     assert len(scene.fg_ari) == 4 and len(scene.nv_fg_ari) == 2 and len(scene.psnr) == 2
+    assert len(scene.refined_fg_ari) == 4  # source views only: novel views have no camera image
     assert all(value is not None for value in vars(report.summary).values())
     written = json.loads((tmp_path / "eval" / "report.json").read_text())
     assert written["summary"]["psnr"] == pytest.approx(report.summary.psnr)
+    assert written["refinement"]["colour_sigma"] == MaskRefinement().colour_sigma
     assert (tmp_path / "eval" / "panels" / f"{scene.scene_id}.png").is_file()
 
 
@@ -184,6 +189,7 @@ def test_eval_through_an_unseen_rig(straight_run, data_dir):
     report = evaluate(options, render=partial(rerender, data_dir))
     assert len(report.scenes[0].fg_ari) == 8  # the ring's cameras are the source views now
     assert len(report.scenes[0].psnr) == 2
+    assert report.summary.refined_fg_ari is None and report.scenes[0].refined_fg_ari == ()  # not asked for
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
