@@ -83,7 +83,7 @@ class PerceptionConfig:
     resolution only where an object may be (`background_skip`) and, with `fine_points`, with few
     samples per ray near the surfaces; None = one pass, every pixel, all the model's samples.
     The default (table skip + 8 fine points, bfloat16) renders a 4-camera frame set at 64x64 in
-    0.73 s against 1.92 s with whole rays and 7.79 s for one float32 pass, 0.87 s in all, with
+    0.77 s against 1.95 s with whole rays and 9.08 s for one float32 pass, 0.93 s in all, with
     the same masks where the cameras deliver depth (mask IoU 0.861 / 0.859 / 0.859;
     benchmarks/results/perception_quality.md). From RGB alone the fine points cost a little:
     mask IoU 0.427 against 0.444 with whole rays (session-7 weights, same scenes)."""
