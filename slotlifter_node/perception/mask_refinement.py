@@ -22,7 +22,7 @@ from torch import Tensor
 
 @dataclass(frozen=True)
 class MaskRefinement:
-    """Settings of the mean-field pass; pixel units are those of the rendered view.
+    """Settings of the mean-field pass; pixel units are those of the image refined.
 
     The defaults were chosen on val scenes 10-39 (64x64 views, the shipped checkpoint), FG-ARI
     0.665 unrefined: 0.844 with these; colour sigma 0.05 / 0.1 / 0.14 gave 0.834 / 0.819 / 0.773,
@@ -48,8 +48,8 @@ class MaskRefinement:
 
     @property
     def radius(self) -> int:
-        # 2 sigma, not the 2.5 of the search below: the same val FG-ARI (0.897 / 0.843 on scenes
-        # 0-9 / 10-39, against 0.897 / 0.844) at 2.6x the speed
+        # 2 sigma, not the 2.5 the settings were searched with: the same val FG-ARI (0.897 / 0.843
+        # on scenes 0-9 / 10-39, against 0.897 / 0.844) at 2.6x the speed
         return math.ceil(2 * self.position_sigma)
 
 
