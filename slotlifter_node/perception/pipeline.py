@@ -121,8 +121,8 @@ class PerceptionConfig:
     held-out scenes mask IoU 0.440 -> 0.525 and overlap F 0.674 -> 0.732 from RGB alone, slots only
     0.560 -> 0.595 and 0.780 -> 0.801; with `depth_segments` the masks come from the measured
     surfaces and nothing changes (benchmarks/results/perception_quality.md). Off because it costs
-    more than the rest of the pipeline: 1.76 s for four 128x128 cameras on the 2 cores (median of
-    5 `refine_probabilities` calls, 9 slots). Refining the render-resolution probabilities
+    more than the rest of the pipeline: 1.68 s for four 128x128 cameras on the 2 cores
+    (benchmarks/results/bench_mask_refinement.md). Refining the render-resolution probabilities
     instead, clouds included, cost F@1cm (0.919 -> 0.899 with depth segments, 0.564 -> 0.512 from
     RGB alone; session 12 of the model card)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
