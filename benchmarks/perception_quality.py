@@ -38,8 +38,8 @@ from slotlifter_node.model.presets import PRESETS
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.perception import Perception, PerceptionConfig
 from slotlifter_node.perception.baseline import BaselineConfig, ClusteringBaseline
-from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.clouds import points_from_z_depth, voxel_groups
+from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.rendering import SurfaceSampling
 from slotlifter_node.precision import native_bfloat16
 from slotlifter_node.training.checkpoint import load_checkpoint

@@ -128,27 +128,32 @@ def score_scene(
     def gt_rgb(view: FullView) -> torch.Tensor:
         return view.target.rgb.reshape(view.height, view.width, 3)
 
-    def gt_instance(view: FullView) -> np.ndarray:
-        return view.target.instance.numpy().reshape(view.height, view.width)
+    def segmentation_scores(part, segmentation_of: Callable[[ViewPrediction], np.ndarray]) -> tuple[tuple, tuple, tuple]:
+        """ARI, FG-ARI and mIoU per view of `part` for the segmentation `segmentation_of` picks."""
+        pairs = [(view.target.instance.numpy().reshape(view.height, view.width), segmentation_of(p)) for view, p in part]
+        return (
+            tuple(metrics.adjusted_rand_index(truth, labels) for truth, labels in pairs),
+            tuple(metrics.foreground_ari(truth, labels) for truth, labels in pairs),
+            tuple(metrics.matched_miou(truth, labels) for truth, labels in pairs),
+        )
 
+    nv_ari, nv_fg_ari, nv_miou = segmentation_scores(novel_part, lambda p: p.segmentation)
+    ari, fg_ari, miou = segmentation_scores(source_part, lambda p: p.segmentation)
+    refined = segmentation_scores(source_part, lambda p: p.refined_segmentation) if refinement is not None else ((), (), ())
     scores = SceneScores(
         scene_id=scene.scene_id,
         psnr=tuple(metrics.psnr(torch.from_numpy(p.rgb), gt_rgb(v)) for v, p in novel_part),
         ssim=tuple(metrics.ssim(torch.from_numpy(p.rgb).permute(2, 0, 1), gt_rgb(v).permute(2, 0, 1)) for v, p in novel_part),
-        nv_ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.segmentation) for v, p in novel_part),
-        nv_fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.segmentation) for v, p in novel_part),
-        nv_miou=tuple(metrics.matched_miou(gt_instance(v), p.segmentation) for v, p in novel_part),
-        ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.segmentation) for v, p in source_part),
-        fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.segmentation) for v, p in source_part),
-        miou=tuple(metrics.matched_miou(gt_instance(v), p.segmentation) for v, p in source_part),
+        nv_ari=nv_ari,
+        nv_fg_ari=nv_fg_ari,
+        nv_miou=nv_miou,
+        ari=ari,
+        fg_ari=fg_ari,
+        miou=miou,
+        refined_ari=refined[0],
+        refined_fg_ari=refined[1],
+        refined_miou=refined[2],
     )
-    if refinement is not None:
-        scores = replace(
-            scores,
-            refined_ari=tuple(metrics.adjusted_rand_index(gt_instance(v), p.refined_segmentation) for v, p in source_part),
-            refined_fg_ari=tuple(metrics.foreground_ari(gt_instance(v), p.refined_segmentation) for v, p in source_part),
-            refined_miou=tuple(metrics.matched_miou(gt_instance(v), p.refined_segmentation) for v, p in source_part),
-        )
     return scores, rendered
 
 
