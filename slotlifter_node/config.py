@@ -91,6 +91,12 @@ class TrainConfig:
     splitting an object over the spare slots)."""
     slot_guidance_steps: int = 250_000
     """The slot-guidance loss is on for the first this many steps."""
+    pseudo_label_weight: float = 0.0
+    """Weight of the cross-entropy of rendered slots against pseudo-labels (`training.pseudo_labels`:
+    a model's own segmentation of the training views, refined with their images; self-training,
+    label free; needs `slotlifter train --pseudo-labels DIR`; off in the paper)."""
+    pseudo_labelled_only: bool = False
+    """Train on the scenes the pseudo-label folder labels only (else on all, labelled or not)."""
     depth_input_dropout: float = 0.0
     """For encoders with depth input: the chance that the encoder does not see a source view's
     depth in a training step, so that the model also serves cameras without depth."""
@@ -125,7 +131,7 @@ class TrainConfig:
         )
         for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
-                     "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps"):
+                     "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction"):

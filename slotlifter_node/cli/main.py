@@ -17,6 +17,7 @@ SUBCOMMANDS = (
     "model_info",
     "calibrate",
     "train",
+    "pseudo_labels",
     "evaluate",
     "sim",
     "replay",

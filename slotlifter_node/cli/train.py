@@ -24,6 +24,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--compile", action="store_true", help="torch.compile the training step")
     parser.add_argument("--workers", type=int, default=0, help="data-loading worker processes (default: %(default)s)")
     parser.add_argument("--init-from", type=Path, help="start a new run from this checkpoint's weights (fresh optimiser and schedule)")
+    parser.add_argument("--pseudo-labels", type=Path, help="pseudo-label folder (`slotlifter pseudo-labels`) for train.pseudo_label_weight")
 
 
 def run(args) -> int:
@@ -40,6 +41,7 @@ def run(args) -> int:
         compile=args.compile,
         workers=args.workers,
         init_from=args.init_from,
+        pseudo_labels=args.pseudo_labels,
     )
     step = train(options)
     if os.environ.get("RANK", "0") == "0":  # under torchrun, say it once

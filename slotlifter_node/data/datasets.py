@@ -37,6 +37,7 @@ from slotlifter_node.data.format import (
     read_view,
     scene_dir,
 )
+from slotlifter_node.data.pseudo_label_files import NO_LABEL, read_scene_labels
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.types import LocalityBox, Rays, SourceViews
 
@@ -70,6 +71,23 @@ class FormatScenes:
 
     def view(self, index: int, camera: Camera) -> ViewImages:
         return read_view(scene_dir(self.root, self.scene_ids[index]), camera)
+
+
+class SceneSubset:
+    """Some scenes of a `SceneSource`, by index, in the order given."""
+
+    def __init__(self, scenes: SceneSource, indices: Sequence[int]) -> None:
+        self.scenes = scenes
+        self.indices = tuple(indices)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def meta(self, index: int) -> SceneMeta:
+        return self.scenes.meta(self.indices[index])
+
+    def view(self, index: int, camera: Camera) -> ViewImages:
+        return self.scenes.view(self.indices[index], camera)
 
 
 def open_scenes(root: str | Path, split: str, *, num_source_views: int = 1) -> SceneSource:
@@ -116,6 +134,8 @@ class TargetRays:
     rgb: [R, 3] in [0, 1].
     depth: [R] distance along the ray to the surface, model units; NaN where nothing was hit.
     instance: [R] int64 ground-truth instance id, 0 = table and background.
+    pseudo_label: [R] int64 slot id of a pseudo-label (`data.pseudo_label_files`), NO_LABEL
+        where the view has none.
     """
 
     origins: Tensor
@@ -123,6 +143,7 @@ class TargetRays:
     rgb: Tensor
     depth: Tensor
     instance: Tensor
+    pseudo_label: Tensor
 
     def rays(self, near: float, far: float) -> Rays:
         """As the model's batch-of-one `Rays`, with the data config's near and far."""
@@ -142,7 +163,8 @@ class Batch:
 
     source: the padded source views ([B, V_max, ...], `view_mask` marks real views).
     rays: [B, R] target rays.
-    target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R].
+    target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R];
+    target_pseudo_label: [B, R] (NO_LABEL where none).
     The source views' depth is `source.depth` (NaN = no surface or padded view).
     """
 
@@ -152,6 +174,7 @@ class Batch:
     target_rgb: Tensor
     target_depth: Tensor
     target_instance: Tensor
+    target_pseudo_label: Tensor
 
     def to(self, device: torch.device | str) -> "Batch":
         return Batch(
@@ -161,6 +184,7 @@ class Batch:
             self.target_rgb.to(device),
             self.target_depth.to(device),
             self.target_instance.to(device),
+            self.target_pseudo_label.to(device),
         )
 
 
@@ -196,6 +220,8 @@ class SceneRayDataset(torch.utils.data.Dataset):
     object_rays: (fraction, box): draw this fraction of each sample's rays from pixels whose
         target depth puts their surface inside the locality box (model units), the rest uniformly
         (all uniformly in a scene where no pixel qualifies); None = all uniform.
+    pseudo_labels: a pseudo-label folder whose labels the target rays carry (NO_LABEL for scenes
+        and cameras it does not label); None = none.
     """
 
     def __init__(
@@ -208,6 +234,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         max_source_views: int | None = None,
         seed: int = 0,
         object_rays: tuple[float, LocalityBox] | None = None,
+        pseudo_labels: Path | None = None,
     ) -> None:
         if object_rays is not None and not 0.0 <= object_rays[0] <= 1.0:
             raise ValueError(f"SceneRayDataset: object ray fraction must be in [0, 1], got {object_rays[0]!r}")
@@ -220,6 +247,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         self.max_source_views = max_source_views
         self.seed = seed
         self.object_rays = object_rays
+        self.pseudo_labels = pseudo_labels
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -234,12 +262,25 @@ class SceneRayDataset(torch.utils.data.Dataset):
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with a role in {self.target_roles}")
         pixels_per_view = self.height * self.width
         chosen = self._draw_pixels(rng, views, meta)
+        labels = self._labels(meta.scene_id)
         parts = [
-            _target_rays(camera, images, chosen[chosen // pixels_per_view == v] % pixels_per_view, meta)
+            _target_rays(camera, images, chosen[chosen // pixels_per_view == v] % pixels_per_view, meta, labels.get(camera.name))
             for v, (camera, images) in enumerate(views)
         ]
         target = TargetRays(*(torch.cat(tensors) for tensors in zip(*(_fields(part) for part in parts))))
         return TrainingSample(meta.scene_id, self._source(index, meta), target)
+
+    def _labels(self, scene_id: str) -> dict[str, np.ndarray]:
+        """{camera name: (H, W) pseudo-label} of a scene; {} without a pseudo-label folder."""
+        if self.pseudo_labels is None:
+            return {}
+        labels = read_scene_labels(self.pseudo_labels, scene_id)
+        for name, label in labels.items():
+            if label.shape != (self.height, self.width):
+                raise DatasetFormatError(
+                    f"{self.pseudo_labels}: scene {scene_id} camera {name}: pseudo-label of {label.shape}, targets are {(self.height, self.width)}"
+                )
+        return labels
 
     def _draw_pixels(self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta) -> np.ndarray:
         """ray_batch flat indices into the views' pixels, concatenated view after view."""
@@ -264,11 +305,13 @@ class SceneRayDataset(torch.utils.data.Dataset):
     def full_scene(self, index: int) -> FullScene:
         """Source views and every pixel of every camera (source and novel) of one scene."""
         meta = self.scenes.meta(index)
+        labels = self._labels(meta.scene_id)
         views = []
         for camera, role in zip(meta.cameras, meta.roles):
             resized, images = self._view(index, camera)
             all_pixels = np.arange(self.height * self.width)
-            views.append(FullView(camera.name, role, self.height, self.width, _target_rays(resized, images, all_pixels, meta)))
+            target = _target_rays(resized, images, all_pixels, meta, labels.get(camera.name))
+            views.append(FullView(camera.name, role, self.height, self.width, target))
         return FullScene(meta.scene_id, self._source(index, meta), tuple(views))
 
     def _source(self, index: int, meta: SceneMeta) -> SourceImages:
@@ -302,8 +345,9 @@ class SceneRayDataset(torch.utils.data.Dataset):
         return camera.resized(width, height), resized
 
 
-def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta) -> TargetRays:
-    """Rays through the given row-major pixel indices of one view, in model units."""
+def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta, labels: np.ndarray | None = None) -> TargetRays:
+    """Rays through the given row-major pixel indices of one view, in model units; labels: the
+    view's (H, W) pseudo-label, None = none."""
     rows, cols = np.divmod(flat_pixels, camera.width)
     pixels = np.stack([cols + 0.5, rows + 0.5], axis=-1)
     origins, directions = camera.pixel_rays(pixels)
@@ -317,11 +361,12 @@ def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta
         rgb=torch.from_numpy(view.rgb[rows, cols]).float() / 255.0,
         depth=torch.from_numpy(box.distance_to_model(distance)).float(),
         instance=torch.from_numpy(view.instance[rows, cols].astype(np.int64)),
+        pseudo_label=torch.full((len(rows),), NO_LABEL) if labels is None else torch.from_numpy(labels[rows, cols].astype(np.int64)),
     )
 
 
 def _fields(target: TargetRays) -> tuple[Tensor, ...]:
-    return target.origins, target.directions, target.rgb, target.depth, target.instance
+    return target.origins, target.directions, target.rgb, target.depth, target.instance, target.pseudo_label
 
 
 def _rays(origins: Tensor, directions: Tensor, near: float, far: float) -> Rays:
@@ -370,6 +415,7 @@ def make_collate(near: float, far: float):
             target_rgb=torch.stack([t.rgb for t in targets]),
             target_depth=torch.stack([t.depth for t in targets]),
             target_instance=torch.stack([t.instance for t in targets]),
+            target_pseudo_label=torch.stack([t.pseudo_label for t in targets]),
         )
 
     return collate

@@ -26,9 +26,12 @@ from slotlifter_node.config import Preset, TrainConfig
 from slotlifter_node.data.datasets import (
     Batch,
     SceneRayDataset,
+    SceneSource,
+    SceneSubset,
     make_collate,
     open_scenes,
 )
+from slotlifter_node.data.pseudo_label_files import INFO_FILE, label_path
 from slotlifter_node.model.presets import load_preset, preset_to_dict
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.precision import autocast
@@ -44,6 +47,7 @@ from slotlifter_node.training.distributed import (
 )
 from slotlifter_node.training.monitor import RunMonitor, StepLosses
 from slotlifter_node.training.optim import build_optimizer, set_learning_rate
+from slotlifter_node.training.pseudo_labels import pseudo_label_loss
 from slotlifter_node.training.schedules import StepSchedule, schedule_at
 from slotlifter_node.training.slot_guidance import (
     attention_distill_loss,
@@ -74,6 +78,8 @@ class TrainOptions:
     """DataLoader worker processes (0 = load in the training process)."""
     init_from: Path | None = None
     """A checkpoint whose weights start a new run (fresh optimiser and schedule)."""
+    pseudo_labels: Path | None = None
+    """A pseudo-label folder (`slotlifter pseudo-labels`) for train.pseudo_label_weight."""
 
 
 def train(options: TrainOptions) -> int:
@@ -91,7 +97,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
     preset = _resolve_preset(options)
     train_cfg = preset.train
     model, optimizer, step = _model_and_optimizer(options, preset, context)
-    loader = _train_loader(options.data, preset, context, step, options.workers)
+    loader = _train_loader(options, preset, context, step)
     render_step = _wrap(model, context, options.compile)
     monitor = _monitor(options, preset, context, step)
     with StopRequest("saving a checkpoint after this step") as stop:
@@ -102,7 +108,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             with _autocast(context.device):
                 output, attention = render_step(_encoder_view(batch, model, train_cfg), schedule)
             loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight)
-            guidance = _guidance(output, attention, batch, train_cfg, step)
+            guidance = _sum_present(_guidance(output, attention, batch, train_cfg, step), _self_training(output, batch, train_cfg))
             if guidance is not None:
                 loss = loss + guidance
             optimizer.zero_grad(set_to_none=True)
@@ -178,6 +184,19 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
             if weight > 0:
                 loss = loss + weight * follow(output.slot_probs, surface, valid)
     return loss
+
+
+def _self_training(output: RenderOutput, batch: Batch, train: TrainConfig) -> Tensor | None:
+    """The weighted pseudo-label loss of this step, None while it is off or no ray is labelled."""
+    if train.pseudo_label_weight == 0:
+        return None
+    loss = pseudo_label_loss(output.slot_probs, batch.target_pseudo_label)
+    return None if loss is None else train.pseudo_label_weight * loss
+
+
+def _sum_present(*losses: Tensor | None) -> Tensor | None:
+    present = [loss for loss in losses if loss is not None]
+    return sum(present[1:], present[0]) if present else None
 
 
 def training_loss(output: RenderOutput, batch: Batch, depth_weight: float) -> tuple[Tensor, Tensor, Tensor | None]:
@@ -270,24 +289,48 @@ def trainable_parameters(model: nn.Module, prefixes: tuple[str, ...]) -> list[nn
     return [parameter for parameter in named.values() if parameter.requires_grad]
 
 
-def split_dataset(data_dir: Path, split: str, preset: Preset) -> SceneRayDataset:
-    """One split of a data set, read the way training reads it (the preset's sizes, rays and views)."""
+def split_dataset(
+    data_dir: Path, split: str, preset: Preset, pseudo_labels: Path | None = None, *, labelled_only: bool = False
+) -> SceneRayDataset:
+    """One split of a data set, read the way training reads it (the preset's sizes, rays and
+    views), its rays carrying the labels of a pseudo-label folder if one is given (and, with
+    `labelled_only`, only the scenes it labels)."""
     single_view = preset.model.lifting.view_aggregation == "single"
     train = preset.train
+    scenes = open_scenes(data_dir, split, num_source_views=preset.data.num_source_views)
+    if labelled_only:
+        scenes = _labelled_scenes(scenes, pseudo_labels)
     return SceneRayDataset(
-        open_scenes(data_dir, split, num_source_views=preset.data.num_source_views),
+        scenes,
         preset.data,
         ray_batch=train.ray_batch,
         target_roles=RAY_ROLES[train.ray_views],
         max_source_views=1 if single_view else None,
         seed=train.seed,
         object_rays=(train.object_ray_fraction, LocalityBox(train.background_box, train.background_floor)),
+        pseudo_labels=pseudo_labels,
     )
 
 
-def _train_loader(data_dir: Path, preset: Preset, context: DistributedContext, start_step: int, workers: int):
+def _labelled_scenes(scenes: SceneSource, pseudo_labels: Path | None) -> SceneSubset:
+    if pseudo_labels is None:
+        raise ValueError("train.pseudo_labelled_only needs a pseudo-label folder (--pseudo-labels)")
+    labelled = [index for index in range(len(scenes)) if label_path(pseudo_labels, scenes.meta(index).scene_id).is_file()]
+    if not labelled:
+        raise ValueError(f"--pseudo-labels {pseudo_labels}: labels none of the split's {len(scenes)} scenes")
+    return SceneSubset(scenes, labelled)
+
+
+def _train_loader(options: TrainOptions, preset: Preset, context: DistributedContext, start_step: int):
     train_cfg = preset.train
-    dataset = split_dataset(data_dir, "train", preset)
+    if (train_cfg.pseudo_label_weight > 0) != (options.pseudo_labels is not None):
+        raise ValueError(
+            f"train.pseudo_label_weight {train_cfg.pseudo_label_weight} and --pseudo-labels {options.pseudo_labels}: "
+            "self-training needs both a positive weight and a pseudo-label folder"
+        )
+    if options.pseudo_labels is not None and not (options.pseudo_labels / INFO_FILE).is_file():
+        raise FileNotFoundError(f"--pseudo-labels {options.pseudo_labels}: no {INFO_FILE} (make it with `slotlifter pseudo-labels`)")
+    dataset = split_dataset(options.data, "train", preset, options.pseudo_labels, labelled_only=train_cfg.pseudo_labelled_only)
     if train_cfg.scene_batch % context.world_size:
         raise ValueError(f"train.scene_batch {train_cfg.scene_batch} is not divisible by the {context.world_size} processes")
     sampler = StepBatchSampler(
@@ -303,9 +346,9 @@ def _train_loader(data_dir: Path, preset: Preset, context: DistributedContext, s
         dataset,
         batch_sampler=sampler,
         collate_fn=make_collate(preset.data.near, preset.data.far),
-        num_workers=workers,
+        num_workers=options.workers,
         pin_memory=context.device.type == "cuda",
-        persistent_workers=workers > 0,
+        persistent_workers=options.workers > 0,
         # its own generator: the DataLoader draws a worker base seed from the global torch RNG
         # when iterated, which would shift the model's random numbers on every resume
         generator=torch.Generator().manual_seed(train_cfg.seed),

@@ -1,0 +1,104 @@
+"""Pseudo-labels: a model's own segmentation of training views, snapped to the camera images.
+
+Why: `mask_refinement` lifts a 2D segmentation's FG-ARI by about 0.1-0.15 (model card, session
+12), but only where a camera image exists, so novel views and the 3D partition behind the
+clouds gain nothing. Self-training moves that gain into the model: render a trained model's slot
+probabilities for the source views of training scenes, refine them with each view's own image,
+and train the decoder to render those labels (`pseudo_label_loss`). No ground truth is used:
+only the model and the RGB images a rig records.
+
+The folder's files: `data.pseudo_label_files`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+from torch import Tensor
+from tqdm import tqdm
+
+from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
+from slotlifter_node.data.pseudo_label_files import (
+    NO_LABEL,
+    check_or_write_info,
+    label_path,
+    write_scene_labels,
+)
+from slotlifter_node.perception.mask_refinement import MaskRefinement
+from slotlifter_node.training.checkpoint import load_checkpoint
+from slotlifter_node.training.evaluate import render_view
+
+_EPS = 1e-6
+
+
+@torch.no_grad()
+def make_pseudo_labels(
+    checkpoint: Path, data: Path, out: Path, *, split: str = "train", start: int = 0, stop: int | None = None,
+    refinement: MaskRefinement | None = None, chunk_size: int = 4096,
+) -> int:
+    """Label the source views of scenes [start, stop) of `split` with `checkpoint`'s refined
+    segmentation; scenes that already have a file are skipped (so a stopped job resumes).
+    Returns the number of scenes labelled now. refinement: None = `MaskRefinement()`'s defaults."""
+    refinement = refinement or MaskRefinement()
+    torch.set_flush_denormal(True)
+    model, preset, state = load_checkpoint(checkpoint, map_location="cpu")
+    model.eval()
+    dataset = SceneRayDataset(open_scenes(data, split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    info = {"checkpoint": str(checkpoint), "step": state.step, "data": str(data), "split": split, "refinement": asdict(refinement)}
+    check_or_write_info(out, info)
+    done = 0
+    indices = range(start, len(dataset) if stop is None else min(stop, len(dataset)))
+    for index in tqdm(indices, desc="pseudo-labels", unit="scene"):
+        scene = dataset.full_scene(index)
+        if label_path(out, scene.scene_id).is_file():
+            continue
+        encoding = model.encode_scene(scene.source.batched())
+        labels = {
+            view.name: render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement).refined_segmentation.astype(np.uint8)
+            for view in scene.views
+            if view.role == "source"
+        }
+        write_scene_labels(out, scene.scene_id, labels)
+        done += 1
+    return done
+
+
+def pseudo_label_loss(slot_probs: Tensor, labels: Tensor) -> Tensor | None:
+    """Cross-entropy of the rendered slot probabilities against pseudo-labels, after matching
+    each scene's label ids to its slots (Hungarian, on the rays' summed log-probabilities).
+
+    Why the matching: labels were made by another forward pass (other weights, maybe other slot
+    noise), so label id k need not be slot k now; matching makes the loss blind to a relabelling.
+    slot_probs [B, R, K]; labels [B, R] int64 slot ids, NO_LABEL where none. Returns the mean
+    over labelled rays, None when the batch has none.
+    """
+    log_probs = torch.log(slot_probs.float().clamp(min=_EPS))
+    targets = torch.full_like(labels, NO_LABEL)
+    for scene in range(labels.shape[0]):
+        targets[scene] = _matched_targets(log_probs[scene].detach(), labels[scene])
+    labelled = targets != NO_LABEL
+    if not labelled.any():
+        return None
+    return -log_probs[labelled].gather(-1, targets[labelled][:, None]).mean()
+
+
+def _matched_targets(log_probs: Tensor, labels: Tensor) -> Tensor:
+    """log_probs [R, K], labels [R] -> [R] the slot each labelled ray should end in."""
+    labelled = labels != NO_LABEL
+    ids = labels[labelled].unique()
+    if ids.numel() == 0:
+        return torch.full_like(labels, NO_LABEL)
+    one_hot = (labels[labelled][:, None] == ids[None]).to(log_probs.dtype)  # [R', L]
+    gain = one_hot.T @ log_probs[labelled]  # [L, K]: summed log-probability of label l's rays in slot k
+    rows, cols = linear_sum_assignment(gain.cpu().numpy(), maximize=True)
+    slot_of = torch.full((int(ids.max()) + 1,), NO_LABEL, dtype=labels.dtype, device=labels.device)
+    slot_of[ids[torch.as_tensor(rows, device=labels.device)]] = torch.as_tensor(cols, dtype=labels.dtype, device=labels.device)
+    targets = torch.full_like(labels, NO_LABEL)
+    targets[labelled] = slot_of[labels[labelled]]
+    return targets
