@@ -3,7 +3,7 @@
 Why: `mask_refinement` lifts a 2D segmentation's FG-ARI by about 0.1-0.15 (model card, session
 12), but only where a camera image exists, so novel views and the 3D partition behind the
 clouds gain nothing. Self-training moves that gain into the model: render a trained model's slot
-probabilities for the source views of training scenes, refine them with each view's own image,
+probabilities for the views of training scenes, refine them with each view's own image,
 and train the decoder to render those labels (`pseudo_label_loss`). No ground truth is used:
 only the model and the RGB images a rig records.
 
@@ -25,7 +25,7 @@ from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
 from slotlifter_node.data.pseudo_label_files import (
     NO_LABEL,
     check_or_write_info,
-    label_path,
+    read_scene_labels,
     write_scene_labels,
 )
 from slotlifter_node.perception.mask_refinement import MaskRefinement
@@ -38,11 +38,13 @@ _EPS = 1e-6
 @torch.no_grad()
 def make_pseudo_labels(
     checkpoint: Path, data: Path, out: Path, *, split: str = "train", start: int = 0, stop: int | None = None,
-    refinement: MaskRefinement | None = None, chunk_size: int = 4096,
+    roles: tuple[str, ...] = ("source",), refinement: MaskRefinement | None = None, chunk_size: int = 4096,
 ) -> int:
-    """Label the source views of scenes [start, stop) of `split` with `checkpoint`'s refined
-    segmentation; scenes that already have a file are skipped (so a stopped job resumes).
-    Returns the number of scenes labelled now. refinement: None = `MaskRefinement()`'s defaults."""
+    """Label the views of the given camera roles (source, novel: a training scene's novel views
+    have images too) of scenes [start, stop) of `split` with `checkpoint`'s refined segmentation.
+    Cameras a scene's file already labels are skipped, so a stopped job resumes and a later run
+    can add the other role. Returns the number of scenes whose file was written now.
+    refinement: None = `MaskRefinement()`'s defaults."""
     refinement = refinement or MaskRefinement()
     torch.set_flush_denormal(True)
     model, preset, state = load_checkpoint(checkpoint, map_location="cpu")
@@ -56,14 +58,13 @@ def make_pseudo_labels(
     indices = range(start, len(dataset) if stop is None else min(stop, len(dataset)))
     for index in tqdm(indices, desc="pseudo-labels", unit="scene"):
         scene = dataset.full_scene(index)
-        if label_path(out, scene.scene_id).is_file():
+        labels = read_scene_labels(out, scene.scene_id)
+        missing = [view for view in scene.views if view.role in roles and view.name not in labels]
+        if not missing:
             continue
         encoding = model.encode_scene(scene.source.batched())
-        labels = {
-            view.name: render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement).refined_segmentation.astype(np.uint8)
-            for view in scene.views
-            if view.role == "source"
-        }
+        for view in missing:
+            labels[view.name] = render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement).refined_segmentation.astype(np.uint8)
         write_scene_labels(out, scene.scene_id, labels)
         done += 1
     return done

@@ -92,7 +92,17 @@ def test_labels_cover_each_source_view_at_the_target_size(labels_dir, data_dir, 
     assert sorted(labels) == sorted(camera.name for camera in meta.source_cameras)
     num_slots = TINY_MODEL["slot_attention"]["num_slots"]
     assert all(label.shape == (32, 32) and label.dtype == np.uint8 and label.max() < num_slots for label in labels.values())
-    assert make_pseudo_labels(checkpoint, data_dir, labels_dir) == 0  # done scenes are skipped
+    assert make_pseudo_labels(checkpoint, data_dir, labels_dir) == 0  # labelled cameras are skipped
+
+
+def test_a_second_run_adds_the_novel_views(checkpoint, data_dir, tmp_path):
+    assert make_pseudo_labels(checkpoint, data_dir, tmp_path) == 1
+    meta = open_scenes(data_dir, "train").meta(0)
+    source = read_scene_labels(tmp_path, meta.scene_id)
+    assert make_pseudo_labels(checkpoint, data_dir, tmp_path, roles=("novel",)) == 1
+    both = read_scene_labels(tmp_path, meta.scene_id)
+    assert sorted(both) == sorted(camera.name for camera in meta.cameras)
+    assert all(np.array_equal(both[name], label) for name, label in source.items())
 
 
 def test_the_cli_labels_a_range_of_scenes(checkpoint, data_dir, tmp_path, capsys):
