@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from slotlifter_sim.config import GenerateConfig
-from slotlifter_sim.generate import generate_dataset
-from tiny_model import TINY_MODEL
+from tiny_model import TINY_MODEL, generate_tiny_dataset
 
 from slotlifter_node.cli.main import main as slotlifter_cli
 from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
@@ -30,7 +28,6 @@ from slotlifter_node.training.trainer import (
     train,
 )
 
-RIG = "calibration/rigs/sim-tabletop-4cam.yaml"
 TINY = {
     "model": TINY_MODEL,
     "data": {"image_size": [32, 32], "target_size": None},
@@ -64,9 +61,7 @@ def test_loss_is_none_without_labelled_rays_and_has_gradients_with_them():
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("data")
-    generate_dataset(GenerateConfig(rig_path=RIG, scenes=3, size=32, novel_views=2, workers=1, val_scenes=1, test_scenes=1), out, progress=False)
-    return out
+    return generate_tiny_dataset(tmp_path_factory.mktemp("data"))
 
 
 @pytest.fixture(scope="module")

@@ -18,11 +18,9 @@ from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.training.evaluate import EvalOptions, evaluate
 from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
 from slotlifter_node.types import RenderOutput
-from slotlifter_sim.config import GenerateConfig
-from slotlifter_sim.generate import generate_dataset, rerender
-from tiny_model import TINY_MODEL
+from slotlifter_sim.generate import rerender
+from tiny_model import TINY_MODEL, generate_tiny_dataset
 
-RIG = "calibration/rigs/sim-tabletop-4cam.yaml"
 # tabletop-small with narrow widths and few rays, so 20 steps take seconds on a loaded CPU
 TINY = {
     "model": TINY_MODEL,
@@ -33,9 +31,7 @@ TINY = {
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("data")
-    generate_dataset(GenerateConfig(rig_path=RIG, scenes=3, size=32, novel_views=2, workers=1, val_scenes=1, test_scenes=1), out, progress=False)
-    return out
+    return generate_tiny_dataset(tmp_path_factory.mktemp("data"))
 
 
 @pytest.fixture(scope="module")
