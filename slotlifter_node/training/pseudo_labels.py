@@ -57,11 +57,12 @@ def make_pseudo_labels(
     done = 0
     indices = range(start, len(dataset) if stop is None else min(stop, len(dataset)))
     for index in tqdm(indices, desc="pseudo-labels", unit="scene"):
+        meta = dataset.scenes.meta(index)
+        labels = read_scene_labels(out, meta.scene_id)
+        if all(camera.name in labels for camera, role in zip(meta.cameras, meta.roles) if role in roles):
+            continue  # decided from the scene's metadata: a resumed job reads no images of finished scenes
         scene = dataset.full_scene(index)
-        labels = read_scene_labels(out, scene.scene_id)
         missing = [view for view in scene.views if view.role in roles and view.name not in labels]
-        if not missing:
-            continue
         encoding = model.encode_scene(scene.source.batched())
         for view in missing:
             labels[view.name] = render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement).refined_segmentation.astype(np.uint8)
