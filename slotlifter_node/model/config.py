@@ -112,9 +112,15 @@ class DecoderConfig:
     and features there). The paper's colour comes from the slots alone, which cannot render
     texture; this lets it through (+4 dB PSNR on tabletop) but weakens the point-slot mapping
     that the masks come from (NV-FG-ARI 0.62 -> 0.45, models/slotlifter-tabletop.md). Not in the paper."""
+    colour_blending: bool = False
+    """Blend the colours the source views show at each point into its colour (`ColourBlending`),
+    with per-view weights the decoder learns: val PSNR 19.3 -> 25.3 dB on tabletop, trained with
+    the partition frozen (models/slotlifter-tabletop.md, session 14). Not in the paper (IBRNet's idea)."""
+    colour_blend_hidden: int = 32
+    """Hidden width of the blending's per-view scoring MLP."""
 
     def __post_init__(self) -> None:
-        require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers")
+        require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
         _check_probability(self, "drop_path")
 
 

@@ -11,6 +11,7 @@ from torch import Tensor, nn
 
 from slotlifter_node.model.attention import MultiHeadAttention, kaiming_linear, xavier_linear
 from slotlifter_node.model.config import DecoderConfig
+from slotlifter_node.model.lifting import ViewSamples
 from slotlifter_node.model.slot_attention import drop_path
 
 # index of the background slot in SceneEncoding.slots (0 is the learned empty slot)
@@ -68,10 +69,41 @@ class AllocationBlock(nn.Module):
         return drop_path(per_ray, self.drop_path_rate, self.training).reshape(branch.shape)
 
 
+class ColourBlending(nn.Module):
+    """Colour as a blend of the colours the source views show at a point, mixed per point with the
+    decoder's own colour (image-based rendering, as in IBRNet; not in the paper).
+
+    The decoder's colour MLP must squeeze texture through a few linear layers of a view-averaged
+    feature; reading the source pixels directly keeps it sharp. Each view's weight comes from the
+    point's decoded feature, what the view shows there, how far that is from the views' mean (an
+    occluded view shows something else) and how close the view's ray is to the target ray.
+    """
+
+    def __init__(self, point_dim: int, view_dim: int, hidden: int):
+        super().__init__()
+        self.view_score = nn.Sequential(kaiming_linear(point_dim + 2 * view_dim + 1, hidden), nn.ReLU(), xavier_linear(hidden, 1))
+        self.mix = xavier_linear(point_dim, 1)
+
+    def forward(self, x: Tensor, views: ViewSamples, colour: Tensor) -> Tensor:
+        """x [B, N, D] decoded point features; colour [B, N, 3] the decoder's own -> [B, N, 3].
+        Points no view sees keep the decoder's colour."""
+        visible = views.visible  # [B, V, N]
+        weights = visible.to(x.dtype)[..., None]
+        mean = (weights * views.values).sum(dim=1) / weights.sum(dim=1).clamp(min=1.0)  # [B, N, C]
+        per_view = torch.cat(
+            [x[:, None].expand(-1, visible.shape[1], -1, -1), views.values, views.values - mean[:, None], views.cosine[..., None]], dim=-1
+        )
+        logits = self.view_score(per_view)[..., 0].masked_fill(~visible, float("-inf"))  # [B, V, N]
+        blend_weights = torch.nan_to_num(torch.softmax(logits, dim=1))  # all-invisible points: 0
+        blended = (blend_weights[..., None] * views.values[..., :3]).sum(dim=1)
+        share = torch.sigmoid(self.mix(x)) * visible.any(dim=1)[..., None].to(x.dtype)  # [B, N, 1]
+        return share * blended + (1 - share) * colour
+
+
 class PointDecoder(nn.Module):
     """Point features + slots -> density, colour and point-slot weights."""
 
-    def __init__(self, config: DecoderConfig, point_dim: int, slot_dim: int):
+    def __init__(self, config: DecoderConfig, point_dim: int, slot_dim: int, feature_dim: int):
         super().__init__()
         rates = [config.drop_path * block / max(config.num_blocks - 1, 1) for block in range(config.num_blocks)]
         out_gain = (3 * config.num_blocks) ** -0.5  # keeps the residual stream's scale over the blocks
@@ -92,10 +124,20 @@ class PointDecoder(nn.Module):
             # zero at init: colour starts from the slots alone, as in the paper
             nn.init.zeros_(self.lifted_to_colour.weight)
             nn.init.zeros_(self.lifted_to_colour.bias)
+        self.colour_blending = ColourBlending(point_dim, 3 + feature_dim, config.colour_blend_hidden) if config.colour_blending else None
 
-    def forward(self, lifted: Tensor, embedding: Tensor, slots: Tensor, points_per_ray: int, outside_box: Tensor | None) -> PointDecoding:
+    def forward(
+        self,
+        lifted: Tensor,
+        embedding: Tensor,
+        slots: Tensor,
+        points_per_ray: int,
+        outside_box: Tensor | None,
+        views: ViewSamples | None = None,
+    ) -> PointDecoding:
         """lifted, embedding [B, N, D] (lifted feature, E_p); slots [B, K+1, S] with the empty slot
-        first; outside_box [B, N] bool: points only the empty and background slots may take (None = off)."""
+        first; outside_box [B, N] bool: points only the empty and background slots may take (None = off);
+        views: what the source views show at the points, which colour blending needs (else unused)."""
         x = lifted + embedding
         for block in self.blocks:
             x = block(x, slots, points_per_ray)
@@ -110,6 +152,10 @@ class PointDecoder(nn.Module):
         if self.lifted_to_colour is not None:
             features = features + self.lifted_to_colour(lifted)
         colour = torch.tanh(self.colour_mlp(features)) / 2 + 0.5
+        if self.colour_blending is not None:
+            if views is None:
+                raise ValueError("PointDecoder: colour_blending needs the source views' samples (views)")
+            colour = self.colour_blending(x, views, colour)
         return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
 
 

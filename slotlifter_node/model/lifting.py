@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
@@ -12,20 +14,35 @@ from slotlifter_node.model.config import LiftingConfig
 from slotlifter_node.types import SourceViews
 
 
-def sample_views(points: Tensor, source: SourceViews, features: Tensor, detail: Tensor | None = None) -> tuple[Tensor, Tensor]:
-    """Bilinear RGB and features of every source view at the projections of `points`.
+@dataclass(frozen=True, eq=False)
+class ViewSamples:
+    """What every source view shows at the projections of N points.
 
-    points [B, N, 3]; features [B, V, D_f, h, w]; detail [B, V, D_f, h', w'] (any resolution)
-    or None, added to the features. Returns values [B, V, N, 3 + D_f] and visibility [B, V, N]
-    bool (in front of the camera, inside the image, view not padded).
+    values: [B, V, N, 3 + D_f] bilinear RGB, then features.
+    visible: [B, V, N] bool: in front of the camera, inside the image, view not padded.
+    cosine: [B, V, N] cosine between each point's target ray and the ray from view v's centre to
+        the point (1 = the source camera looks along the target ray); for colour blending.
     """
+
+    values: Tensor
+    visible: Tensor
+    cosine: Tensor
+
+
+def sample_views(
+    points: Tensor, directions: Tensor, source: SourceViews, features: Tensor, detail: Tensor | None = None
+) -> ViewSamples:
+    """points, directions [B, N, 3] (the unit target-ray direction at each point); features
+    [B, V, D_f, h, w]; detail [B, V, D_f, h', w'] (any resolution) or None, added to the features."""
     maps = [source.images, features.to(source.images.dtype)]
     if detail is not None:
         maps.append(detail.to(source.images.dtype))
     (rgb, feats, *detail_values), visible, _ = sample_maps(points, source, maps)
     if detail_values:
         feats = feats + detail_values[0]
-    return torch.cat([rgb, feats], dim=-1), visible
+    from_view = F.normalize(points[:, None] - source.cam_to_world[:, :, None, :3, 3], dim=-1)  # [B, V, N, 3]
+    cosine = (from_view * directions[:, None]).sum(dim=-1)
+    return ViewSamples(torch.cat([rgb, feats], dim=-1), visible, cosine)
 
 
 def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tuple[list[Tensor], Tensor, Tensor]:
@@ -50,7 +67,8 @@ def _bilinear(maps: Tensor, grid: Tensor) -> Tensor:
 
 
 class FeatureLifting(nn.Module):
-    """points [B, N, 3] -> lifted features [B, N, D]; zero where no source view sees the point."""
+    """What the source views show at N points (`ViewSamples`) -> lifted features [B, N, D]; zero
+    where no source view sees the point."""
 
     def __init__(self, config: LiftingConfig, feature_dim: int):
         super().__init__()
@@ -59,13 +77,10 @@ class FeatureLifting(nn.Module):
         in_dim = width if config.view_aggregation == "single" else 2 * width
         self.linear = xavier_linear(in_dim, config.point_dim)
 
-    def forward(
-        self, points: Tensor, source: SourceViews, features: Tensor, keep: Tensor | None = None, detail: Tensor | None = None
-    ) -> Tensor:
-        """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all).
-        detail: the encoder's detail map [B, V, D_f, h', w'], or None."""
-        values, visible = sample_views(points, source, features, detail)
-        weights = visible.to(values.dtype)[..., None]  # [B, V, N, 1]
+    def forward(self, samples: ViewSamples, keep: Tensor | None = None) -> Tensor:
+        """keep [B, N] bool: points whose lifted feature survives random-projection masking (None = all)."""
+        values = samples.values
+        weights = samples.visible.to(values.dtype)[..., None]  # [B, V, N, 1]
         if self.config.view_aggregation == "single":  # one view: SlotLifter.encode_scene checks it
             lifted = self.linear(values[:, 0]) * weights[:, 0]
         else:

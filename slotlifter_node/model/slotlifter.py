@@ -19,7 +19,7 @@ from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
-from slotlifter_node.model.lifting import FeatureLifting
+from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
 from slotlifter_node.model.render import composite, compositing_weights
 from slotlifter_node.model.sampling import importance_samples, stratified_samples
 from slotlifter_node.model.slot_attention import SlotAttention
@@ -36,9 +36,9 @@ class SlotLifter(nn.Module):
         nn.init.xavier_uniform_(self.empty_slot)
         self.lifting = FeatureLifting(config.lifting, config.feature_dim)
         self.embedding = PointEmbedding(config.lifting.pe_frequencies, config.point_dim)
-        self.decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim)
+        self.decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim, config.feature_dim)
         # coarse-to-fine (ScanNet, DTU) uses a second decoder on the coarse + fine points
-        self.fine_decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim) if config.num_fine_points else None
+        self.fine_decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim, config.feature_dim) if config.num_fine_points else None
 
     def encode_scene(self, source: SourceViews, *, slot_noise: float = 0.0, init_slots: Tensor | None = None) -> SceneEncoding:
         """Features and slots of a batch of frame sets.
@@ -125,10 +125,11 @@ class SlotLifter(nn.Module):
         flat_points = points.reshape(batch, -1, 3)
         directions = rays.directions[:, :, None].expand_as(points).reshape(batch, -1, 3)
         point_keep = None if keep is None else keep[:, :, None].expand(-1, -1, points_per_ray).reshape(batch, -1)
-        lifted = self.lifting(flat_points, encoding.source, encoding.features, point_keep, encoding.detail)
+        samples = sample_views(flat_points, directions, encoding.source, encoding.features, encoding.detail)
+        lifted = self.lifting(samples, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
-        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside)
+        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, _kept(samples, point_keep))
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         output = composite(
@@ -139,6 +140,14 @@ class SlotLifter(nn.Module):
             rays.far,
         )
         return output, weights
+
+
+def _kept(samples: ViewSamples, keep: Tensor | None) -> ViewSamples:
+    """The samples with every view invisible at points [B, N] whose lifted feature was dropped:
+    a ray without lifted features must not get the source views' colours another way."""
+    if keep is None:
+        return samples
+    return dataclasses.replace(samples, visible=samples.visible & keep[:, None])
 
 
 def _concatenate(outputs: list[RenderOutput]) -> RenderOutput:

@@ -119,8 +119,9 @@ def test_detail_map_is_at_half_resolution_and_adds_to_what_points_read():
     points = on_surface.origins + 2.0 * on_surface.directions  # one point a pixel of view 0
     step = torch.zeros_like(encoding.detail)
     step[..., 8:] = 1.0  # the right half of every view's detail map
-    sampled, visible = sample_views(points, source, torch.zeros_like(encoding.features), step)
-    assert visible[0, 0].all()
+    samples = sample_views(points, on_surface.directions, source, torch.zeros_like(encoding.features), step)
+    sampled = samples.values
+    assert samples.visible[0, 0].all()
     rows, columns = torch.arange(32).repeat_interleave(32), torch.arange(32).repeat(32)  # of each ray, row-major
     inner = (rows > 0) & (rows < 31) & (columns < 31)  # the outer pixels blend with grid_sample's zero padding
     right, left = inner & (columns >= 17), columns <= 14
@@ -155,10 +156,10 @@ def test_permuting_slots_permutes_instance_maps_only():
         torch.testing.assert_close(getattr(out_permuted, name), getattr(out, name))
 
 
-@pytest.mark.parametrize("beyond_paper", [False, True])
-def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper):
+@pytest.mark.parametrize("beyond_paper, colour_blending", [(False, False), (True, False), (True, True)])
+def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper, colour_blending):
     # slot drop-path off: with 2 scenes it would drop the slot MLP of both 4 % of the time
-    model = _model(num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper).train()
+    model = _model(num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper, colour_blending=colour_blending).train()
     source = random_source(batch=2, views=2)
     rays = rays_of_view(source, view=0, near=0.5, far=4.5).slice(300, 500)
     optimiser = Lion(model.parameters(), lr=1e-4)
@@ -183,7 +184,7 @@ def test_locality_sends_outside_points_to_empty_or_background_slot():
     points = torch.cat([torch.rand(1, 64, 3) * 1.8 - 0.9, torch.rand(1, 64, 3) + 1.01], dim=1)  # inside, then outside box 1
     directions = torch.nn.functional.normalize(torch.randn(1, 128, 3), dim=-1)
     embedding = model.embedding(points, directions)
-    lifted = model.lifting(points, encoding.source, encoding.features)
+    lifted = model.lifting(sample_views(points, directions, encoding.source, encoding.features))
     outside = (points.abs() > 1.0).any(dim=-1)
     # points_per_ray 1: each point its own ray, so the along-ray layers see no mixing
     decoded = model.decoder(lifted, embedding, encoding.slots, 1, outside)
@@ -213,13 +214,15 @@ def test_padded_views_are_ignored():
         torch.testing.assert_close(getattr(with_padding, name), getattr(plain, name))
 
 
-def test_random_projection_masking_and_warm_start():
-    model = _model()
+@pytest.mark.parametrize("colour_blending", [False, True])
+def test_random_projection_masking_and_warm_start(colour_blending):
+    model = _model(colour_blending=colour_blending)
     source = random_source(batch=1, views=2)
     encoding = model.encode_scene(source)
     rays = rays_of_view(source, view=0).slice(0, 30)
     none_kept = model.render_rays(encoding, rays, lift_keep_ratio=0.0)
-    # without lifted features the rays see only slots and position: blank images give the same result
+    # without lifted features the rays see only slots and position (colour blending included):
+    # blank images give the same result
     blank = SceneEncoding(encoding.slots, torch.zeros_like(encoding.features), encoding.attention,
                           dataclasses.replace(source, images=torch.zeros_like(source.images)))
     torch.testing.assert_close(model.render_rays(blank, rays, lift_keep_ratio=0.0).rgb, none_kept.rgb)

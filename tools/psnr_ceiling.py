@@ -1,0 +1,172 @@
+"""How much novel-view PSNR the data allows, and where a model loses it.
+
+    python tools/psnr_ceiling.py --data data/tabletop-64 --split val --scenes 10 [--checkpoint C]
+
+The ceiling: every novel-view pixel is re-projected through its ground-truth depth into the
+source views, and its colour is the mean of the source pixels that see the same surface point
+(their own depth agrees). That is what a renderer that reads colour from the source views at a
+perfect surface could reach at best: view-dependent shading (speculars) and surfaces no source
+view sees stay wrong. Pixels no source view sees get the mean colour of the seen ones.
+
+With --checkpoint the model's novel views are rendered too, and its squared error is split by
+region: object pixels, table pixels some source sees, and pixels no source sees (or with no
+surface). Averages are per image, then per scene, then over scenes, as `slotlifter eval` does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from slotlifter_node.data.format import (
+    SceneMeta,
+    ViewImages,
+    read_dataset_index,
+    read_scene_meta,
+    read_view,
+    scene_dir,
+)
+from slotlifter_node.geometry.camera import Camera
+
+REGIONS = ("object", "seen_table", "unseen")
+
+
+@dataclass(frozen=True)
+class ViewCeiling:
+    """One novel view: the ceiling's PSNR, and masks (H, W) of its regions."""
+
+    psnr: float
+    psnr_seen: float
+    regions: dict[str, np.ndarray]
+
+
+def surface_points(camera: Camera, depth: np.ndarray) -> np.ndarray:
+    """(H, W) z-depth in metres (NaN = no surface) -> (H*W, 3) world points (NaN where none)."""
+    origins, directions = camera.pixel_rays()
+    along_axis = directions @ camera.cam_to_world[:3, 2]
+    return origins + directions * (depth.reshape(-1) / along_axis)[:, None]
+
+
+def reprojected_colours(points: np.ndarray, camera: Camera, view: ViewImages, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Colours (N, 3) in [0, 1] that `camera` sees at world `points` (N, 3), and whether it sees
+    each point (N,): in the image, in front, and its own depth there within `tolerance` (relative)."""
+    pixels, z = camera.project(np.nan_to_num(points, nan=0.0))
+    map_x, map_y = (pixels[:, 0] - 0.5).astype(np.float32), (pixels[:, 1] - 0.5).astype(np.float32)
+    colours = cv2.remap(view.rgb.astype(np.float32) / 255.0, map_x[None], map_y[None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+    seen_depth = cv2.remap(np.nan_to_num(view.depth, nan=0.0), map_x[None], map_y[None], cv2.INTER_NEAREST)[0]
+    inside = (map_x >= -0.5) & (map_x <= camera.width - 0.5) & (map_y >= -0.5) & (map_y <= camera.height - 0.5)
+    visible = inside & np.isfinite(points).all(axis=1) & (z > 0) & (np.abs(seen_depth - z) <= tolerance * z)
+    return colours, visible
+
+
+def view_ceiling(sources: list[tuple[Camera, ViewImages]], camera: Camera, view: ViewImages, tolerance: float, depth: np.ndarray | None = None) -> ViewCeiling:
+    """depth: (H, W) z-depth in metres to re-project through instead of the view's own."""
+    points = surface_points(camera, view.depth if depth is None else depth)
+    total, count = np.zeros((len(points), 3)), np.zeros(len(points))
+    for source_camera, source_view in sources:
+        colours, visible = reprojected_colours(points, source_camera, source_view, tolerance)
+        total[visible] += colours[visible]
+        count[visible] += 1
+    seen = count > 0
+    estimate = np.where(seen[:, None], total / np.maximum(count, 1)[:, None], (total[seen].sum(0) / count[seen].sum()) if seen.any() else 0.5)
+    target = view.rgb.reshape(-1, 3).astype(np.float64) / 255.0
+    shape = view.depth.shape
+    is_object = view.instance.reshape(-1) > 0
+    regions = {"object": is_object, "seen_table": seen & ~is_object, "unseen": ~seen & ~is_object}
+    return ViewCeiling(
+        psnr=_psnr(estimate, target),
+        psnr_seen=_psnr(estimate[seen], target[seen]),
+        regions={name: mask.reshape(shape) for name, mask in regions.items()},
+    )
+
+
+def _psnr(prediction: np.ndarray, target: np.ndarray) -> float:
+    mse = float(np.mean((prediction - target) ** 2)) if len(target) else math.nan
+    return math.inf if mse == 0 else -10.0 * math.log10(mse)
+
+
+class ModelRenderer:
+    """Renders a checkpoint's novel views of a split: by camera name, rgb (H, W, 3) in [0, 1] and
+    z-depth (H, W) in metres."""
+
+    def __init__(self, checkpoint: Path, data: Path, split: str) -> None:
+        from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
+        from slotlifter_node.training.checkpoint import load_checkpoint
+
+        torch.set_flush_denormal(True)
+        self.model, preset, _ = load_checkpoint(checkpoint, map_location="cpu")
+        self.model.eval()
+        self.dataset = SceneRayDataset(open_scenes(data, split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
+
+    def novel_views(self, index: int, meta: SceneMeta) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        from slotlifter_node.training.evaluate import render_view
+
+        scene = self.dataset.full_scene(index)
+        encoding = self.model.encode_scene(scene.source.batched())
+        cameras = {c.name: c for c in meta.cameras}
+        rendered = {}
+        for view in (v for v in scene.views if v.role == "novel"):
+            prediction = render_view(self.model, encoding, view, self.dataset.near, self.dataset.far, 4096)
+            camera = cameras[view.name]
+            _, directions = camera.pixel_rays()
+            z = meta.scene_box.distance_to_world(prediction.depth) * (directions @ camera.cam_to_world[:3, 2]).reshape(prediction.depth.shape)
+            rendered[view.name] = (prediction.rgb, z.astype(np.float32))
+        return rendered
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--scenes", type=int, default=10)
+    parser.add_argument("--start", type=int, default=0, help="first scene index of the split")
+    parser.add_argument("--tolerance", type=float, default=0.02, help="relative depth agreement that counts as the same surface")
+    parser.add_argument("--checkpoint", type=Path, help="also split this model's novel-view error by region")
+    args = parser.parse_args()
+
+    scene_ids = read_dataset_index(args.data).splits[args.split][args.start : args.start + args.scenes]
+    renderer = None if args.checkpoint is None else ModelRenderer(args.checkpoint, args.data, args.split)
+    rows = []
+    for offset, scene_id in enumerate(scene_ids):
+        meta = read_scene_meta(scene_dir(args.data, scene_id))
+        views = {c.name: (c, read_view(scene_dir(args.data, scene_id), c)) for c in meta.cameras}
+        sources = [views[c.name] for c in meta.source_cameras]
+        rendered = renderer.novel_views(args.start + offset, meta) if renderer else {}
+        per_view = []
+        for camera, role in zip(meta.cameras, meta.roles):
+            if role != "novel":
+                continue
+            ceiling = view_ceiling(sources, *views[camera.name], args.tolerance)
+            row = _view_row(ceiling, views[camera.name][1], rendered.get(camera.name, (None,))[0])
+            if camera.name in rendered:
+                # the same re-projection through the model's own depth: its geometry, perfect colour blending
+                row["reprojected_model_depth_psnr"] = view_ceiling(sources, *views[camera.name], args.tolerance, rendered[camera.name][1]).psnr
+            per_view.append(row)
+        rows.append({key: float(np.mean([row[key] for row in per_view])) for key in per_view[0]})
+        print(f"{scene_id}: " + ", ".join(f"{k} {v:.3f}" for k, v in rows[-1].items()), flush=True)
+    print(f"\nmean over {len(rows)} {args.split} scenes (per image, then per scene):")
+    for key in rows[0]:
+        print(f"| {key} | {np.mean([row[key] for row in rows]):.3f} |")
+
+
+def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | None) -> dict[str, float]:
+    row = {"ceiling_psnr": ceiling.psnr, "ceiling_psnr_seen": ceiling.psnr_seen}
+    row |= {f"share_px_{name}": float(mask.mean()) for name, mask in ceiling.regions.items()}
+    if rendered is not None:
+        squared = ((rendered.astype(np.float64) - view.rgb.astype(np.float64) / 255.0) ** 2).sum(axis=-1)
+        row["model_psnr"] = -10.0 * math.log10(squared.sum() / (3 * squared.size))
+        for name, mask in ceiling.regions.items():
+            row[f"share_error_{name}"] = float(squared[mask].sum() / squared.sum())
+            # PSNR if this region were rendered perfectly: what fixing it alone would buy
+            row[f"model_psnr_if_{name}_perfect"] = -10.0 * math.log10(max(squared[~mask].sum(), 1e-12) / (3 * squared.size))
+    return row
+
+
+if __name__ == "__main__":
+    main()
