@@ -104,14 +104,14 @@ class SceneEncoding:
 class RenderOutput:
     """Volume-rendered result per ray.
 
-    rgb: [B, R, 3] in [0, 1].
+    rgb: [B, R, 3] in [0, 1]; None when rendered without colour (`render_rays(with_colour=False)`).
     depth: [B, R] expected distance along the ray (model units), background at `far`.
     opacity: [B, R] accumulated weight in [0, 1].
     slot_probs: [B, R, K] per object/background slot (empty slot excluded), sums to 1.
     coarse: the coarse pass's output when coarse-to-fine sampling is on, else None.
     """
 
-    rgb: Tensor
+    rgb: Tensor | None
     depth: Tensor
     opacity: Tensor
     slot_probs: Tensor

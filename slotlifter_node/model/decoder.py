@@ -23,12 +23,12 @@ _LEAKY_SLOPE = 0.01
 class PointDecoding:
     """Per-point decoder output. N = R*P points, rays contiguous (P consecutive points a ray).
 
-    density: [B, N] >= 0.   colour: [B, N, 3] in [0, 1].
+    density: [B, N] >= 0.   colour: [B, N, 3] in [0, 1], or None when not asked for.
     slot_weights: [B, N, K+1] point-slot mapping probabilities, index 0 the empty slot.
     """
 
     density: Tensor
-    colour: Tensor
+    colour: Tensor | None
     slot_weights: Tensor
 
 
@@ -134,10 +134,13 @@ class PointDecoder(nn.Module):
         points_per_ray: int,
         outside_box: Tensor | None,
         views: ViewSamples | None = None,
+        *,
+        with_colour: bool = True,
     ) -> PointDecoding:
         """lifted, embedding [B, N, D] (lifted feature, E_p); slots [B, K+1, S] with the empty slot
         first; outside_box [B, N] bool: points only the empty and background slots may take (None = off);
-        views: what the source views show at the points, which colour blending needs (else unused)."""
+        views: what the source views show at the points, which colour blending needs (else unused);
+        with_colour: False skips the colour path (PointDecoding.colour None)."""
         x = lifted + embedding
         for block in self.blocks:
             x = block(x, slots, points_per_ray)
@@ -148,7 +151,12 @@ class PointDecoder(nn.Module):
         masked = logits if outside_box is None else _locality(logits, outside_box)
         slot_weights = torch.softmax(masked, dim=-1)
         density = self.log_density_scale.exp() * (slot_weights[..., 1:] * F.relu(logits[..., 1:])).sum(dim=-1)
-        features = self.slot_to_point(slot_weights @ slots) + embedding
+        colour = self._colour(x, lifted, embedding, slot_weights @ slots, views) if with_colour else None
+        return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
+
+    def _colour(self, x: Tensor, lifted: Tensor, embedding: Tensor, point_slots: Tensor, views: ViewSamples | None) -> Tensor:
+        """x, lifted, embedding [B, N, D]; point_slots [B, N, S] (the slot mixture) -> colour [B, N, 3]."""
+        features = self.slot_to_point(point_slots) + embedding
         if self.lifted_to_colour is not None:
             features = features + self.lifted_to_colour(lifted)
         colour = torch.tanh(self.colour_mlp(features)) / 2 + 0.5
@@ -156,7 +164,7 @@ class PointDecoder(nn.Module):
             if views is None:
                 raise ValueError("PointDecoder: colour_blending needs the source views' samples (views)")
             colour = self.colour_blending(x, views, colour)
-        return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
+        return colour
 
 
 def _locality(logits: Tensor, outside_box: Tensor) -> Tensor:

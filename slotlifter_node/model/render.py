@@ -23,15 +23,15 @@ def compositing_weights(density: Tensor, t: Tensor, near: Tensor, far: Tensor, s
     return alpha * torch.exp(-depth_before)
 
 
-def composite(weights: Tensor, colour: Tensor, slot_weights: Tensor, t: Tensor, far: Tensor) -> RenderOutput:
+def composite(weights: Tensor, colour: Tensor | None, slot_weights: Tensor, t: Tensor, far: Tensor) -> RenderOutput:
     """Per-ray images from per-point quantities.
 
-    weights, t [B, R, P]; colour [B, R, P, 3]; slot_weights [B, R, P, K+1] (index 0 = empty slot);
+    weights, t [B, R, P]; colour [B, R, P, 3] or None (then rgb is None); slot_weights [B, R, P, K+1] (index 0 = empty slot);
     far [B, R]. Rays that hit nothing get depth `far`; slot_probs are the weight-averaged object
     and background slot weights, renormalised over those K slots (uniform on empty rays).
     """
     opacity = weights.sum(dim=-1)
-    rgb = (weights[..., None] * colour).sum(dim=-2)
+    rgb = None if colour is None else (weights[..., None] * colour).sum(dim=-2)
     depth = (weights * t).sum(dim=-1) + (1.0 - opacity) * far
     slot_mass = (weights[..., None] * slot_weights[..., 1:]).sum(dim=-2) + _SLOT_EPS
     slot_probs = slot_mass / slot_mass.sum(dim=-1, keepdim=True)

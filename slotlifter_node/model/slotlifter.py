@@ -76,6 +76,7 @@ class SlotLifter(nn.Module):
         background_box: LocalityBox | float | None = None,
         chunk_size: int | None = None,
         generator: torch.Generator | None = None,
+        with_colour: bool = True,
     ) -> RenderOutput:
         """Volume-render rays [B, R] of the encoded scenes.
 
@@ -83,6 +84,8 @@ class SlotLifter(nn.Module):
         background_box: the locality box (a float is a cube's half-extent, model units); None = constraint off.
         chunk_size: rays per chunk, to bound memory (None = all at once).
         generator: for the stratified jitter (training mode only) and the keep-ratio draw.
+        with_colour: False skips the colour path (the colour MLP, colour blending): `rgb` is None
+            and depth, opacity and slot probabilities are the same. Masks and clouds need no colour.
         """
         if not 0.0 <= lift_keep_ratio <= 1.0:
             raise ValueError(f"render_rays: lift_keep_ratio must be in [0, 1], got {lift_keep_ratio}")
@@ -90,7 +93,7 @@ class SlotLifter(nn.Module):
         if isinstance(background_box, (int, float)):
             background_box = LocalityBox(float(background_box))
         outputs = [
-            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator)
+            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour)
             for start in range(0, rays.num_rays, chunk)
         ]
         return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
@@ -103,21 +106,30 @@ class SlotLifter(nn.Module):
         twin.load_state_dict(self.state_dict(), assign=True)
         return twin.eval()
 
-    def _render_chunk(self, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None, generator) -> RenderOutput:
+    def _render_chunk(
+        self, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None, generator, with_colour: bool
+    ) -> RenderOutput:
         keep = None
         if keep_ratio < 1.0:
             draw = torch.rand(rays.origins.shape[:2], device=rays.origins.device, generator=generator)
             keep = draw < keep_ratio  # [B, R]
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
-        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box)
+        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour)
         if self.fine_decoder is None:
             return coarse
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
-        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box)
+        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour)
         return dataclasses.replace(fine, coarse=coarse)
 
     def _decode(
-        self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, t: Tensor, keep: Tensor | None, box: LocalityBox | None
+        self,
+        decoder: PointDecoder,
+        encoding: SceneEncoding,
+        rays: Rays,
+        t: Tensor,
+        keep: Tensor | None,
+        box: LocalityBox | None,
+        with_colour: bool = True,
     ) -> tuple[RenderOutput, Tensor]:
         """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
         batch, num_rays, points_per_ray = t.shape
@@ -129,12 +141,12 @@ class SlotLifter(nn.Module):
         lifted = self.lifting(samples, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
-        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, _kept(samples, point_keep))
+        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, _kept(samples, point_keep), with_colour=with_colour)
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         output = composite(
             weights,
-            decoded.colour.reshape(batch, num_rays, points_per_ray, 3),
+            None if decoded.colour is None else decoded.colour.reshape(batch, num_rays, points_per_ray, 3),
             decoded.slot_weights.reshape(batch, num_rays, points_per_ray, -1),
             t,
             rays.far,
@@ -154,7 +166,7 @@ def _concatenate(outputs: list[RenderOutput]) -> RenderOutput:
     """Chunks along the ray axis -> one RenderOutput."""
     coarse = None if outputs[0].coarse is None else _concatenate([output.coarse for output in outputs])
     joined = {
-        field.name: torch.cat([getattr(output, field.name) for output in outputs], dim=1)
+        field.name: None if getattr(outputs[0], field.name) is None else torch.cat([getattr(output, field.name) for output in outputs], dim=1)
         for field in dataclasses.fields(RenderOutput)
         if field.name != "coarse"
     }

@@ -227,7 +227,7 @@ def _render(model, encoding: SceneEncoding, origins, directions, near, far, chun
     if hit.any():
         device = encoding.slots.device
         rays = Rays(*(batch_tensor(array[hit], device) for array in (origins, directions, near, far)))
-        output = model.render_rays(encoding, rays, chunk_size=chunk_size)
+        output = model.render_rays(encoding, rays, chunk_size=chunk_size, with_colour=False)
         opacity[hit] = output.opacity[0].float().cpu().numpy()
         slot_probs[hit] = output.slot_probs[0].float().cpu().numpy()
         surface[hit] = _surface_distance(output.depth[0].double().cpu().numpy(), opacity[hit], far[hit])

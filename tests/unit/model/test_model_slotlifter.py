@@ -248,3 +248,17 @@ def test_bad_source_views_fail_naming_the_field(change, message):
 def test_single_view_lifting_rejects_several_views():
     with pytest.raises(ValueError, match="single"):
         _model(view_aggregation="single").encode_scene(random_source(batch=1, views=2))
+
+
+@pytest.mark.parametrize("colour_blending", [False, True])
+def test_rendering_without_colour_changes_nothing_else(colour_blending):
+    model = _model(num_fine_points=4, colour_blending=colour_blending)
+    source = random_source(batch=1, views=2)
+    encoding = model.encode_scene(source)
+    rays = rays_of_view(source, view=1).slice(0, 50)
+    full = model.render_rays(encoding, rays)
+    bare = model.render_rays(encoding, rays, chunk_size=16, with_colour=False)  # chunks join without rgb too
+    assert bare.rgb is None and bare.coarse.rgb is None
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(bare, name), getattr(full, name))
+        torch.testing.assert_close(getattr(bare.coarse, name), getattr(full.coarse, name))
