@@ -33,6 +33,7 @@ from slotlifter_node.data.format import (
     scene_dir,
 )
 from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.training.metrics import psnr
 
 REGIONS = ("object", "seen_table", "unseen")
 
@@ -80,15 +81,10 @@ def view_ceiling(sources: list[tuple[Camera, ViewImages]], camera: Camera, view:
     is_object = view.instance.reshape(-1) > 0
     regions = {"object": is_object, "seen_table": seen & ~is_object, "unseen": ~seen & ~is_object}
     return ViewCeiling(
-        psnr=_psnr(estimate, target),
-        psnr_seen=_psnr(estimate[seen], target[seen]),
+        psnr=psnr(torch.from_numpy(estimate), torch.from_numpy(target)),
+        psnr_seen=psnr(torch.from_numpy(estimate[seen]), torch.from_numpy(target[seen])),
         regions={name: mask.reshape(shape) for name, mask in regions.items()},
     )
-
-
-def _psnr(prediction: np.ndarray, target: np.ndarray) -> float:
-    mse = float(np.mean((prediction - target) ** 2)) if len(target) else math.nan
-    return math.inf if mse == 0 else -10.0 * math.log10(mse)
 
 
 class ModelRenderer:
@@ -160,7 +156,7 @@ def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | Non
     row |= {f"share_px_{name}": float(mask.mean()) for name, mask in ceiling.regions.items()}
     if rendered is not None:
         squared = ((rendered.astype(np.float64) - view.rgb.astype(np.float64) / 255.0) ** 2).sum(axis=-1)
-        row["model_psnr"] = -10.0 * math.log10(squared.sum() / (3 * squared.size))
+        row["model_psnr"] = psnr(torch.from_numpy(rendered), torch.from_numpy(view.rgb / 255.0))
         for name, mask in ceiling.regions.items():
             row[f"share_error_{name}"] = float(squared[mask].sum() / squared.sum())
             # PSNR if this region were rendered perfectly: what fixing it alone would buy
