@@ -33,6 +33,7 @@ from slotlifter_node.data.format import (
     scene_dir,
 )
 from slotlifter_node.geometry.camera import Camera
+from slotlifter_node.perception.clouds import points_along_rays, points_from_z_depth
 from slotlifter_node.training.metrics import psnr
 
 REGIONS = ("object", "seen_table", "unseen")
@@ -49,9 +50,8 @@ class ViewCeiling:
 
 def surface_points(camera: Camera, depth: np.ndarray) -> np.ndarray:
     """(H, W) z-depth in metres (NaN = no surface) -> (H*W, 3) world points (NaN where none)."""
-    origins, directions = camera.pixel_rays()
-    along_axis = directions @ camera.cam_to_world[:3, 2]
-    return origins + directions * (depth.reshape(-1) / along_axis)[:, None]
+    points, valid = points_from_z_depth(camera, depth)
+    return np.where(valid[:, None], points, np.nan)
 
 
 def reprojected_colours(points: np.ndarray, camera: Camera, view: ViewImages, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
@@ -66,9 +66,11 @@ def reprojected_colours(points: np.ndarray, camera: Camera, view: ViewImages, to
     return colours, visible
 
 
-def view_ceiling(sources: list[tuple[Camera, ViewImages]], camera: Camera, view: ViewImages, tolerance: float, depth: np.ndarray | None = None) -> ViewCeiling:
-    """depth: (H, W) z-depth in metres to re-project through instead of the view's own."""
-    points = surface_points(camera, view.depth if depth is None else depth)
+def view_ceiling(
+    sources: list[tuple[Camera, ViewImages]], camera: Camera, view: ViewImages, tolerance: float, points: np.ndarray | None = None
+) -> ViewCeiling:
+    """points: (H*W, 3) world surface points to re-project instead of the view's own depth's."""
+    points = surface_points(camera, view.depth) if points is None else points
     total, count = np.zeros((len(points), 3)), np.zeros(len(points))
     for source_camera, source_view in sources:
         colours, visible = reprojected_colours(points, source_camera, source_view, tolerance)
@@ -89,7 +91,7 @@ def view_ceiling(sources: list[tuple[Camera, ViewImages]], camera: Camera, view:
 
 class ModelRenderer:
     """Renders a checkpoint's novel views of a split: by camera name, rgb (H, W, 3) in [0, 1] and
-    z-depth (H, W) in metres."""
+    the rendered surface points (H*W, 3) in world metres."""
 
     def __init__(self, checkpoint: Path, data: Path, split: str) -> None:
         from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
@@ -109,10 +111,8 @@ class ModelRenderer:
         rendered = {}
         for view in (v for v in scene.views if v.role == "novel"):
             prediction = render_view(self.model, encoding, view, self.dataset.near, self.dataset.far, 4096)
-            camera = cameras[view.name]
-            _, directions = camera.pixel_rays()
-            z = meta.scene_box.distance_to_world(prediction.depth) * (directions @ camera.cam_to_world[:3, 2]).reshape(prediction.depth.shape)
-            rendered[view.name] = (prediction.rgb, z.astype(np.float32))
+            distance = meta.scene_box.distance_to_world(prediction.depth)
+            rendered[view.name] = (prediction.rgb, points_along_rays(cameras[view.name], distance))
         return rendered
 
 
