@@ -161,8 +161,8 @@ class PointDecoder(nn.Module):
             features = features + self.lifted_to_colour(lifted)
         colour = torch.tanh(self.colour_mlp(features)) / 2 + 0.5
         if self.colour_blending is not None:
-            if views is None:
-                raise ValueError("PointDecoder: colour_blending needs the source views' samples (views)")
+            if views is None or views.cosine is None:
+                raise ValueError("PointDecoder: colour_blending needs the source views' samples with their cosines (views)")
             colour = self.colour_blending(x, views, colour)
         return colour
 

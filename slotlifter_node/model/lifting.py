@@ -21,27 +21,31 @@ class ViewSamples:
     values: [B, V, N, 3 + D_f] bilinear RGB, then features.
     visible: [B, V, N] bool: in front of the camera, inside the image, view not padded.
     cosine: [B, V, N] cosine between each point's target ray and the ray from view v's centre to
-        the point (1 = the source camera looks along the target ray); for colour blending.
+        the point (1 = the source camera looks along the target ray), for colour blending; None
+        when not asked for.
     """
 
     values: Tensor
     visible: Tensor
-    cosine: Tensor
+    cosine: Tensor | None = None
 
 
 def sample_views(
-    points: Tensor, directions: Tensor, source: SourceViews, features: Tensor, detail: Tensor | None = None
+    points: Tensor, source: SourceViews, features: Tensor, detail: Tensor | None = None, *, directions: Tensor | None = None
 ) -> ViewSamples:
-    """points, directions [B, N, 3] (the unit target-ray direction at each point); features
-    [B, V, D_f, h, w]; detail [B, V, D_f, h', w'] (any resolution) or None, added to the features."""
+    """points [B, N, 3]; features [B, V, D_f, h, w]; detail [B, V, D_f, h', w'] (any resolution)
+    or None, added to the features; directions [B, N, 3]: the unit target-ray direction at each
+    point, for the views' cosines (None = no cosines)."""
     maps = [source.images, features.to(source.images.dtype)]
     if detail is not None:
         maps.append(detail.to(source.images.dtype))
     (rgb, feats, *detail_values), visible, _ = sample_maps(points, source, maps)
     if detail_values:
         feats = feats + detail_values[0]
-    from_view = F.normalize(points[:, None] - source.cam_to_world[:, :, None, :3, 3], dim=-1)  # [B, V, N, 3]
-    cosine = (from_view * directions[:, None]).sum(dim=-1)
+    cosine = None
+    if directions is not None:
+        from_view = F.normalize(points[:, None] - source.cam_to_world[:, :, None, :3, 3], dim=-1)  # [B, V, N, 3]
+        cosine = (from_view * directions[:, None]).sum(dim=-1)
     return ViewSamples(torch.cat([rgb, feats], dim=-1), visible, cosine)
 
 

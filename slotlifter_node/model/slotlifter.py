@@ -129,7 +129,7 @@ class SlotLifter(nn.Module):
         t: Tensor,
         keep: Tensor | None,
         box: LocalityBox | None,
-        with_colour: bool = True,
+        with_colour: bool,
     ) -> tuple[RenderOutput, Tensor]:
         """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
         batch, num_rays, points_per_ray = t.shape
@@ -137,7 +137,8 @@ class SlotLifter(nn.Module):
         flat_points = points.reshape(batch, -1, 3)
         directions = rays.directions[:, :, None].expand_as(points).reshape(batch, -1, 3)
         point_keep = None if keep is None else keep[:, :, None].expand(-1, -1, points_per_ray).reshape(batch, -1)
-        samples = sample_views(flat_points, directions, encoding.source, encoding.features, encoding.detail)
+        blending = with_colour and decoder.colour_blending is not None  # the one reader of the views' cosines
+        samples = sample_views(flat_points, encoding.source, encoding.features, encoding.detail, directions=directions if blending else None)
         lifted = self.lifting(samples, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)

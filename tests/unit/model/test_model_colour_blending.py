@@ -59,6 +59,7 @@ def test_a_view_looking_along_the_target_ray_has_cosine_one():
     source = random_source(batch=1, views=2)
     rays = rays_of_view(source, view=0).slice(0, 20)
     points = rays.origins + 2.0 * rays.directions
-    samples = sample_views(points, rays.directions, source, torch.zeros(1, 2, 16, 8, 8))
+    samples = sample_views(points, source, torch.zeros(1, 2, 16, 8, 8), directions=rays.directions)
     torch.testing.assert_close(samples.cosine[0, 0], torch.ones(20))
     assert (samples.cosine[0, 1] < 0.999).all()
+    assert sample_views(points, source, torch.zeros(1, 2, 16, 8, 8)).cosine is None  # only blending asks for them

@@ -119,7 +119,7 @@ def test_detail_map_is_at_half_resolution_and_adds_to_what_points_read():
     points = on_surface.origins + 2.0 * on_surface.directions  # one point a pixel of view 0
     step = torch.zeros_like(encoding.detail)
     step[..., 8:] = 1.0  # the right half of every view's detail map
-    samples = sample_views(points, on_surface.directions, source, torch.zeros_like(encoding.features), step)
+    samples = sample_views(points, source, torch.zeros_like(encoding.features), step)
     sampled = samples.values
     assert samples.visible[0, 0].all()
     rows, columns = torch.arange(32).repeat_interleave(32), torch.arange(32).repeat(32)  # of each ray, row-major
@@ -184,7 +184,7 @@ def test_locality_sends_outside_points_to_empty_or_background_slot():
     points = torch.cat([torch.rand(1, 64, 3) * 1.8 - 0.9, torch.rand(1, 64, 3) + 1.01], dim=1)  # inside, then outside box 1
     directions = torch.nn.functional.normalize(torch.randn(1, 128, 3), dim=-1)
     embedding = model.embedding(points, directions)
-    lifted = model.lifting(sample_views(points, directions, encoding.source, encoding.features))
+    lifted = model.lifting(sample_views(points, encoding.source, encoding.features))
     outside = (points.abs() > 1.0).any(dim=-1)
     # points_per_ray 1: each point its own ray, so the along-ray layers see no mixing
     decoded = model.decoder(lifted, embedding, encoding.slots, 1, outside)
