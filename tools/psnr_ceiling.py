@@ -6,11 +6,12 @@ The ceiling: every novel-view pixel is re-projected through its ground-truth dep
 source views, and its colour is the mean of the source pixels that see the same surface point
 (their own depth agrees). That is what a renderer that reads colour from the source views at a
 perfect surface could reach at best: view-dependent shading (speculars) and surfaces no source
-view sees stay wrong. Pixels no source view sees get the mean colour of the seen ones.
+view sees stay wrong. Pixels with no surface (the backdrop past the table) get the mean colour of
+the source pixels with none; other pixels no source view sees get the mean colour of the seen ones.
 
 With --checkpoint the model's novel views are rendered too, and its squared error is split by
-region: object pixels, table pixels some source sees, and pixels no source sees (or with no
-surface). Averages are per image, then per scene, then over scenes, as `slotlifter eval` does.
+region: object pixels, table pixels some source sees, table pixels no source sees, and the
+backdrop (pixels with no surface). Averages are per image, then per scene, then over scenes, as `slotlifter eval` does.
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ from slotlifter_node.data.format import (
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.perception.clouds import points_along_rays, points_from_z_depth
 from slotlifter_node.training.metrics import psnr
-
-REGIONS = ("object", "seen_table", "unseen")
 
 
 @dataclass(frozen=True)
@@ -78,10 +77,14 @@ def view_ceiling(
         count[visible] += 1
     seen = count > 0
     estimate = np.where(seen[:, None], total / np.maximum(count, 1)[:, None], (total[seen].sum(0) / count[seen].sum()) if seen.any() else 0.5)
+    backdrop = np.concatenate([source_view.rgb[np.isnan(source_view.depth)] for _, source_view in sources]) / 255.0
+    if len(backdrop):  # what lies past every surface looks like what the sources show past theirs
+        estimate[~np.isfinite(points).all(axis=1)] = backdrop.mean(axis=0)
     target = view.rgb.reshape(-1, 3).astype(np.float64) / 255.0
     shape = view.depth.shape
     is_object = view.instance.reshape(-1) > 0
-    regions = {"object": is_object, "seen_table": seen & ~is_object, "unseen": ~seen & ~is_object}
+    no_surface = ~np.isfinite(surface_points(camera, view.depth)).all(axis=1)
+    regions = {"object": is_object, "seen_table": seen & ~is_object, "unseen_table": ~seen & ~is_object & ~no_surface, "backdrop": no_surface}
     return ViewCeiling(
         psnr=psnr(torch.from_numpy(estimate), torch.from_numpy(target)),
         psnr_seen=psnr(torch.from_numpy(estimate[seen]), torch.from_numpy(target[seen])),

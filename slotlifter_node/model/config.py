@@ -118,10 +118,20 @@ class DecoderConfig:
     the partition frozen (models/slotlifter-tabletop.md, session 14). Not in the paper (IBRNet's idea)."""
     colour_blend_hidden: int = 32
     """Hidden width of the blending's per-view scoring MLP."""
+    backdrop_grid: int = 0
+    """Render the backdrop, 0 = off: what the source views show beyond the far bound (the room past
+    the table), found by rendering a backdrop_grid x backdrop_grid grid of each source view's rays
+    without colour (`render.backdrop_colour`), then composited behind every ray and taken by its
+    points near far (`render.composite`). A novel ray that misses the table has no source view
+    seeing any point along it, so neither blending nor lifting can colour it. No parameters: it
+    works on any trained weights (val PSNR 25.3 -> 26.3 dB on tabletop, models/slotlifter-tabletop.md,
+    session 15). Not in the paper."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
         _check_probability(self, "drop_path")
+        if self.backdrop_grid < 0:
+            raise ValueError(f"DecoderConfig.backdrop_grid must be >= 0, got {self.backdrop_grid}")
 
 
 @dataclass(frozen=True)

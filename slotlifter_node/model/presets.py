@@ -110,7 +110,12 @@ def load_preset(name: str, overrides: dict | None = None) -> Preset:
     """The named preset with nested overrides applied, e.g. {"train": {"lr": 1e-4}}."""
     if name not in PRESETS:
         raise PresetError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
-    return _apply(PRESETS[name], overrides or {}, prefix="")
+    return with_overrides(PRESETS[name], overrides or {})
+
+
+def with_overrides(preset: Preset, overrides: dict) -> Preset:
+    """`preset` with nested overrides applied, checked as `load_preset` checks them."""
+    return _apply(preset, overrides, prefix="")
 
 
 def load_model_config(preset: str, overrides: dict | None = None) -> ModelConfig:

@@ -13,14 +13,16 @@ from __future__ import annotations
 import dataclasses
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
+from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
 from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
-from slotlifter_node.model.render import composite, compositing_weights
+from slotlifter_node.model.render import backdrop_colour, composite, compositing_weights
 from slotlifter_node.model.sampling import importance_samples, stratified_samples
 from slotlifter_node.model.slot_attention import SlotAttention
 from slotlifter_node.types import LocalityBox, Rays, RenderOutput, SceneEncoding, SourceViews
@@ -92,8 +94,11 @@ class SlotLifter(nn.Module):
         chunk = chunk_size or rays.num_rays
         if isinstance(background_box, (int, float)):
             background_box = LocalityBox(float(background_box))
+        backdrop = None
+        if with_colour and self.config.decoder.backdrop_grid:
+            backdrop = self._backdrop(encoding, rays, background_box, chunk_size, generator)
         outputs = [
-            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour)
+            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour, backdrop)
             for start in range(0, rays.num_rays, chunk)
         ]
         return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
@@ -106,19 +111,45 @@ class SlotLifter(nn.Module):
         twin.load_state_dict(self.state_dict(), assign=True)
         return twin.eval()
 
+    @torch.no_grad()
+    def _backdrop(self, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
+        """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered without
+        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry)."""
+        source, grid = encoding.source, self.config.decoder.backdrop_grid
+        height, width = source.image_size
+        scale = torch.tensor([width / grid, height / grid], device=source.images.device, dtype=source.intrinsics.dtype)
+        origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixel_centres(grid, grid, scale.device, scale.dtype) * scale)
+        batch, count = source.batch_size, source.num_views * grid * grid
+        near, far = rays.near[:, :1].expand(batch, count), rays.far[:, :1].expand(batch, count)
+        probe = Rays(origins.reshape(batch, count, 3), directions.reshape(batch, count, 3), near, far)
+        depth = self.render_rays(encoding, probe, background_box=box, chunk_size=chunk_size, generator=generator, with_colour=False).depth
+        # bilinear at the grid's pixel centres, the probe rays' own pixels
+        colours = F.interpolate(source.images.flatten(0, 1), size=(grid, grid), mode="bilinear", align_corners=False)
+        colours = colours.unflatten(0, (batch, source.num_views)).permute(0, 1, 3, 4, 2).reshape(batch, count, 3)
+        valid = source.view_mask[:, :, None].expand(-1, -1, grid * grid).reshape(batch, count)
+        return backdrop_colour(depth.to(colours.dtype), far.to(colours.dtype), colours, valid)
+
     def _render_chunk(
-        self, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None, generator, with_colour: bool
+        self,
+        encoding: SceneEncoding,
+        rays: Rays,
+        keep_ratio: float,
+        box: LocalityBox | None,
+        generator,
+        with_colour: bool,
+        backdrop: Tensor | None = None,
     ) -> RenderOutput:
+        """backdrop [B, 4]: `_backdrop`'s RGBA, composited behind and near the far end of every ray (None = off)."""
         keep = None
         if keep_ratio < 1.0:
             draw = torch.rand(rays.origins.shape[:2], device=rays.origins.device, generator=generator)
             keep = draw < keep_ratio  # [B, R]
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
-        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour)
+        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour, backdrop)
         if self.fine_decoder is None:
             return coarse
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
-        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour)
+        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour, backdrop)
         return dataclasses.replace(fine, coarse=coarse)
 
     def _decode(
@@ -130,6 +161,7 @@ class SlotLifter(nn.Module):
         keep: Tensor | None,
         box: LocalityBox | None,
         with_colour: bool,
+        backdrop: Tensor | None,
     ) -> tuple[RenderOutput, Tensor]:
         """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
         batch, num_rays, points_per_ray = t.shape
@@ -151,6 +183,7 @@ class SlotLifter(nn.Module):
             decoded.slot_weights.reshape(batch, num_rays, points_per_ray, -1),
             t,
             rays.far,
+            None if backdrop is None else _kept_backdrop(backdrop, keep, num_rays),
         )
         return output, weights
 
@@ -161,6 +194,13 @@ def _kept(samples: ViewSamples, keep: Tensor | None) -> ViewSamples:
     if keep is None:
         return samples
     return dataclasses.replace(samples, visible=samples.visible & keep[:, None])
+
+
+def _kept_backdrop(backdrop: Tensor, keep: Tensor | None, num_rays: int) -> Tensor:
+    """backdrop [B, 4] RGBA -> [B, R, 4] for each ray, transparent where keep [B, R] drops the lifted
+    features (as `_kept`: such a ray reads nothing from the source images)."""
+    per_ray = backdrop[:, None].expand(-1, num_rays, -1)
+    return per_ray if keep is None else per_ray * keep[..., None].to(per_ray.dtype)
 
 
 def _concatenate(outputs: list[RenderOutput]) -> RenderOutput:

@@ -19,7 +19,12 @@ import numpy as np
 import torch
 
 from slotlifter_node.config import Preset
-from slotlifter_node.model.presets import PresetError, preset_from_dict, preset_to_dict
+from slotlifter_node.model.presets import (
+    PresetError,
+    preset_from_dict,
+    preset_to_dict,
+    with_overrides,
+)
 from slotlifter_node.model.slotlifter import SlotLifter
 
 CHECKPOINT_FORMAT = "slotlifter-checkpoint"
@@ -145,6 +150,23 @@ def export_half(source: str | Path, destination: str | Path) -> Path:
     """A float16, optimiser-free copy of a checkpoint for shipping (about a quarter the size)."""
     model, preset, state = load_checkpoint(source)
     return save_checkpoint(destination, model, preset, step=state.step, half=True)
+
+
+def reconfigure(source: str | Path, destination: str | Path, overrides: dict, *, half: bool = False) -> Path:
+    """An optimiser-free copy of a checkpoint whose config has `overrides` applied (nested, as
+    `slotlifter train --config`), for options that add no parameters (e.g. `decoder.backdrop_grid`):
+    the same weights must fit the new model exactly. half: store float16, as `export_half`."""
+    model, preset, state = load_checkpoint(source)
+    try:
+        changed = with_overrides(preset, overrides)
+    except PresetError as error:
+        raise CheckpointError(f"{source}: {error}") from None
+    twin = SlotLifter(changed.model)
+    try:
+        twin.load_state_dict(model.state_dict())
+    except RuntimeError as error:
+        raise CheckpointError(f"{source}: these options change the model's parameters, so they need training (slotlifter train --init-from): {error}") from None
+    return save_checkpoint(destination, twin, changed, step=state.step, half=half)
 
 
 def average_weights(sources: list[str | Path], destination: str | Path) -> Path:

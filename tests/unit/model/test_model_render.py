@@ -1,4 +1,4 @@
-"""Sampling and volume rendering: sample placement, weights, analytic constant-density case."""
+"""Sampling and volume rendering: sample placement, weights, analytic constant-density case, the backdrop colour."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import torch
 
-from slotlifter_node.model.render import composite, compositing_weights
+from slotlifter_node.model.render import backdrop_colour, composite, compositing_weights
 from slotlifter_node.model.sampling import importance_samples, segment_lengths, stratified_samples
 
 
@@ -81,3 +81,27 @@ def test_instance_map_is_weighted_slot_mixture_renormalised():
     # slot 1 gets 0.5 * 0.5 = 0.25, slot 2 gets 0.25 * 1 = 0.25 -> renormalised 0.5 / 0.5
     torch.testing.assert_close(out.slot_probs, torch.tensor([[[0.5, 0.5]]]))
     torch.testing.assert_close(out.depth, torch.tensor([[0.5 * 1 + 0.25 * 2 + 0.25 * 4]]))
+
+
+def test_backdrop_colour_weighs_the_rays_rendered_near_far():
+    far = torch.full((1, 4), 5.0)
+    depth = torch.tensor([[5.0, 4.75, 4.0, 5.0]])  # weights 1, 0.25, 0 (before the onset at 4.5), and a padded ray
+    colours = torch.tensor([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.5, 0.5]]])
+    valid = torch.tensor([[True, True, True, False]])
+    # alpha: weights 1.25 of the BACKDROP_EVIDENCE 2 it takes to trust the colour in full
+    torch.testing.assert_close(backdrop_colour(depth, far, colours, valid), torch.tensor([[0.8, 0.2, 0.0, 0.625]]))
+    torch.testing.assert_close(backdrop_colour(torch.full((1, 4), 2.0), far, colours, valid), torch.zeros(1, 4))
+
+
+def test_the_background_shows_behind_a_ray_and_at_its_points_near_far_as_far_as_its_alpha_goes():
+    t = torch.tensor([[[1.0, 4.75]]])  # a point well in front, one at weight 0.25 near far = 5
+    weights = torch.tensor([[[0.5, 0.2]]])
+    colour = torch.full((1, 1, 2, 3), 0.4)
+    slots, far = torch.full((1, 1, 2, 2), 0.5), torch.full((1, 1), 5.0)
+    red = torch.tensor([1.0, 0.0, 0.0])
+    out = composite(weights, colour, slots, t, far, torch.tensor([[[1.0, 0.0, 0.0, 1.0]]]))
+    torch.testing.assert_close(out.rgb[0, 0], 0.5 * 0.4 + 0.2 * (0.75 * 0.4 + 0.25 * red) + 0.3 * red)
+    half = composite(weights, colour, slots, t, far, torch.tensor([[[1.0, 0.0, 0.0, 0.5]]]))
+    torch.testing.assert_close(half.rgb[0, 0], 0.5 * 0.4 + 0.2 * (0.875 * 0.4 + 0.125 * red) + 0.15 * red)
+    unknown = composite(weights, colour, slots, t, far, torch.tensor([[[1.0, 0.0, 0.0, 0.0]]]))
+    torch.testing.assert_close(unknown.rgb, composite(weights, colour, slots, t, far).rgb)

@@ -57,6 +57,35 @@ def test_the_options_beyond_the_paper_start_as_the_papers_model():
     torch.testing.assert_close(a.slot_probs, b.slot_probs)
 
 
+def test_the_backdrop_adds_no_parameters_and_shows_where_rays_are_transparent():
+    plain, with_backdrop = _model(colour_blending=True), _model(colour_blending=True, backdrop_grid=2)
+    with torch.no_grad():
+        plain.decoder.log_density_scale.fill_(-6.0)  # a thin scene: rays leave some of the backdrop visible
+    with_backdrop.load_state_dict(plain.state_dict())  # strict: the same tensors
+    source = random_source(batch=1, views=2)
+    rays = rays_of_view(source, view=0).slice(0, 40)
+    encoding = with_backdrop.encode_scene(source)
+    before, after = plain.render_rays(plain.encode_scene(source), rays), with_backdrop.render_rays(encoding, rays)
+    backdrop = with_backdrop._backdrop(encoding, rays, None, None, None)
+    assert ((backdrop[:, :3] > 0) & (backdrop[:, :3] < 1)).all() and backdrop[0, 3] > 0
+    assert (after.rgb - before.rgb).abs().max() > 1e-3
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+
+
+def test_the_backdrop_is_what_the_source_views_show_beyond_far():
+    model = _model(colour_blending=True, backdrop_grid=4)
+    with torch.no_grad():
+        model.decoder.log_density_scale.fill_(-30.0)  # an empty scene: every probe ray renders at far
+    source = dataclasses.replace(random_source(batch=1, views=2), images=torch.zeros(1, 2, 3, 32, 32))
+    source.images[0, 0, 1] = 1.0  # view 0 green, view 1 black
+    rays = rays_of_view(source, view=0).slice(0, 8)
+    torch.testing.assert_close(model._backdrop(model.encode_scene(source), rays, None, None, None), torch.tensor([[0.0, 0.5, 0.0, 1.0]]))
+    torch.testing.assert_close(model.render_rays(model.encode_scene(source), rays).rgb, torch.tensor([0.0, 0.5, 0.0]).expand(1, 8, 3))
+    padded = dataclasses.replace(source, view_mask=torch.tensor([[True, False]]))
+    torch.testing.assert_close(model._backdrop(model.encode_scene(padded), rays, None, None, None), torch.tensor([[0.0, 1.0, 0.0, 1.0]]))
+
+
 def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_through():
     torch.manual_seed(0)
     plain = ResUNetEncoder(tiny_config().encoder).eval()
@@ -156,10 +185,12 @@ def test_permuting_slots_permutes_instance_maps_only():
         torch.testing.assert_close(getattr(out_permuted, name), getattr(out, name))
 
 
-@pytest.mark.parametrize("beyond_paper, colour_blending", [(False, False), (True, False), (True, True)])
-def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper, colour_blending):
+@pytest.mark.parametrize("beyond_paper, colour_blending, backdrop_grid", [(False, False, 0), (True, False, 0), (True, True, 0), (True, True, 3)])
+def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper, colour_blending, backdrop_grid):
     # slot drop-path off: with 2 scenes it would drop the slot MLP of both 4 % of the time
-    model = _model(num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper, colour_blending=colour_blending).train()
+    model = _model(
+        num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper, colour_blending=colour_blending, backdrop_grid=backdrop_grid
+    ).train()
     source = random_source(batch=2, views=2)
     rays = rays_of_view(source, view=0, near=0.5, far=4.5).slice(300, 500)
     optimiser = Lion(model.parameters(), lr=1e-4)
@@ -214,14 +245,14 @@ def test_padded_views_are_ignored():
         torch.testing.assert_close(getattr(with_padding, name), getattr(plain, name))
 
 
-@pytest.mark.parametrize("colour_blending", [False, True])
-def test_random_projection_masking_and_warm_start(colour_blending):
-    model = _model(colour_blending=colour_blending)
+@pytest.mark.parametrize("colour_blending, backdrop_grid", [(False, 0), (True, 0), (True, 3)])
+def test_random_projection_masking_and_warm_start(colour_blending, backdrop_grid):
+    model = _model(colour_blending=colour_blending, backdrop_grid=backdrop_grid)
     source = random_source(batch=1, views=2)
     encoding = model.encode_scene(source)
     rays = rays_of_view(source, view=0).slice(0, 30)
     none_kept = model.render_rays(encoding, rays, lift_keep_ratio=0.0)
-    # without lifted features the rays see only slots and position (colour blending included):
+    # without lifted features the rays see only slots and position (colour blending and backdrop included):
     # blank images give the same result
     blank = SceneEncoding(encoding.slots, torch.zeros_like(encoding.features), encoding.attention,
                           dataclasses.replace(source, images=torch.zeros_like(source.images)))
@@ -250,9 +281,9 @@ def test_single_view_lifting_rejects_several_views():
         _model(view_aggregation="single").encode_scene(random_source(batch=1, views=2))
 
 
-@pytest.mark.parametrize("colour_blending", [False, True])
-def test_rendering_without_colour_changes_nothing_else(colour_blending):
-    model = _model(num_fine_points=4, colour_blending=colour_blending)
+@pytest.mark.parametrize("colour_blending, backdrop_grid", [(False, 0), (True, 0), (True, 3)])
+def test_rendering_without_colour_changes_nothing_else(colour_blending, backdrop_grid):
+    model = _model(num_fine_points=4, colour_blending=colour_blending, backdrop_grid=backdrop_grid)
     source = random_source(batch=1, views=2)
     encoding = model.encode_scene(source)
     rays = rays_of_view(source, view=1).slice(0, 50)

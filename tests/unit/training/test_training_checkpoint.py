@@ -14,6 +14,7 @@ from slotlifter_node.training.checkpoint import (
     export_half,
     load_checkpoint,
     load_weights_into,
+    reconfigure,
     restore_rng_state,
     save_checkpoint,
 )
@@ -130,3 +131,16 @@ def test_averaged_weights_are_the_mean_and_other_models_are_refused(tmp_path, pr
     other = save_checkpoint(tmp_path / "other.pt", SlotLifter(wider.model), wider, step=1)
     with pytest.raises(CheckpointError, match="num_slots|slot_dim"):
         average_weights([other, b], tmp_path / "bad.pt")
+
+
+def test_reconfigure_sets_options_without_parameters_and_refuses_the_others(tmp_path, preset):
+    torch.manual_seed(0)
+    path = save_checkpoint(tmp_path / "c.pt", SlotLifter(preset.model), preset, step=7)
+    copy = reconfigure(path, tmp_path / "backdrop.pt", {"model": {"decoder": {"backdrop_grid": 8}}}, half=True)
+    _, loaded_preset, state = load_checkpoint(copy)
+    assert loaded_preset.model.decoder.backdrop_grid == 8 and state.step == 7 and state.optimizer is None
+    assert all(t.dtype == torch.float16 for t in torch.load(copy, weights_only=True)["model"].values() if t.is_floating_point())
+    with pytest.raises(CheckpointError, match="need training"):
+        reconfigure(path, tmp_path / "bad.pt", {"model": {"decoder": {"colour_blending": True}}})
+    with pytest.raises(CheckpointError, match="unknown key"):
+        reconfigure(path, tmp_path / "bad.pt", {"model": {"decoder": {"no_such_option": 1}}})
