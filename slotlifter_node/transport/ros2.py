@@ -207,8 +207,11 @@ def main(argv: list[str] | None = None) -> int:
         else:
             node.trigger_activate()
     try:
-        if status == 0:
-            executor.spin()
+        # spin_once with a timeout instead of spin(): rclpy's SIGTERM handler shuts the context
+        # down, and a spin() caught waiting at that moment could miss it and never return (seen
+        # once in CI, session 15); rclpy.ok() is checked at least every half second instead
+        while status == 0 and rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
