@@ -83,7 +83,7 @@ def view_ceiling(
     target = view.rgb.reshape(-1, 3).astype(np.float64) / 255.0
     shape = view.depth.shape
     is_object = view.instance.reshape(-1) > 0
-    no_surface = ~np.isfinite(surface_points(camera, view.depth)).all(axis=1)
+    no_surface = np.isnan(view.depth).reshape(-1)  # the view's own depth, whatever `points` were
     regions = {"object": is_object, "seen_table": seen & ~is_object, "unseen_table": ~seen & ~is_object & ~no_surface, "backdrop": no_surface}
     return ViewCeiling(
         psnr=psnr(torch.from_numpy(estimate), torch.from_numpy(target)),
