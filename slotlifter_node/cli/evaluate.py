@@ -21,6 +21,10 @@ def add_parser(subparsers) -> None:
         "--refine-masks", action="store_true",
         help="also score the source views after snapping their slot probabilities to the camera image (refined_* metrics)",
     )
+    parser.add_argument(
+        "--points-per-ray", type=int, default=None,
+        help="samples per ray when rendering (default: the checkpoint's own; the model card says which its numbers used)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -44,6 +48,7 @@ def run(args) -> int:
         device=args.device,
         chunk_size=args.chunk_size,
         refinement=MaskRefinement() if args.refine_masks else None,
+        points_per_ray=args.points_per_ray,
     )
     report = evaluate(options, render)
     for name, value in asdict(report.summary).items():

@@ -215,6 +215,13 @@ class EvalOptions:
     chunk_size: int = 4096
     refinement: MaskRefinement | None = None
     """Also score the source views' segmentation refined with their camera images."""
+    points_per_ray: int | None = None
+    """Render with this many samples per ray instead of the checkpoint's own (None = its own).
+    A render setting like chunk_size: the same weights, sampled more densely along each ray."""
+
+    def __post_init__(self) -> None:
+        if self.points_per_ray is not None and self.points_per_ray < 1:
+            raise ValueError(f"EvalOptions.points_per_ray must be >= 1 (or None), got {self.points_per_ray}")
 
 
 @dataclass(frozen=True)
@@ -226,6 +233,7 @@ class EvalReport:
     split: str
     rig: str | None
     refinement: MaskRefinement | None
+    points_per_ray: int
     summary: MetricSummary
     scenes: tuple[SceneScores, ...]
 
@@ -240,6 +248,8 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
         torch.set_flush_denormal(True)
     model, preset, state = load_checkpoint(options.checkpoint, map_location=device)
     model.eval()
+    if options.points_per_ray is not None:
+        model = model.with_points_per_ray(options.points_per_ray)
     dataset = _eval_dataset(options, preset, render)
     count = len(dataset) if options.scenes is None else min(options.scenes, len(dataset))
     scores = []
@@ -258,6 +268,7 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
         split=options.split,
         rig=None if options.rig is None else str(options.rig),
         refinement=options.refinement,
+        points_per_ray=model.config.num_points,
         summary=summarise(scores),
         scenes=tuple(scores),
     )

@@ -180,6 +180,17 @@ def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_eval_renders_with_the_asked_samples_per_ray(straight_run, data_dir):
+    checkpoint = straight_run / "checkpoints" / "step_0000020.pt"
+    own = evaluate(EvalOptions(checkpoint=checkpoint, data=data_dir))
+    denser = evaluate(EvalOptions(checkpoint=checkpoint, data=data_dir, points_per_ray=2 * own.points_per_ray))
+    assert denser.points_per_ray == 2 * own.points_per_ray
+    assert denser.summary.psnr != pytest.approx(own.summary.psnr, abs=1e-9)  # the renders did change
+    with pytest.raises(ValueError, match="points_per_ray"):
+        EvalOptions(checkpoint=checkpoint, data=data_dir, points_per_ray=0)
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
 def test_eval_through_an_unseen_rig(straight_run, data_dir):
     options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, rig=Path("calibration/rigs/sim-tabletop-8cam-ring.yaml"))
     report = evaluate(options, render=partial(rerender, data_dir))
