@@ -25,6 +25,10 @@ def add_parser(subparsers) -> None:
         "--points-per-ray", type=int, default=None,
         help="samples per ray when rendering (default: the checkpoint's own; the model card says which its numbers used)",
     )
+    parser.add_argument(
+        "--resume", action="store_true",
+        help="continue the report.json an interrupted evaluation left in --out (the same checkpoint, data and options)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -49,6 +53,7 @@ def run(args) -> int:
         chunk_size=args.chunk_size,
         refinement=MaskRefinement() if args.refine_masks else None,
         points_per_ray=args.points_per_ray,
+        resume=args.resume,
     )
     report = evaluate(options, render)
     for name, value in asdict(report.summary).items():

@@ -218,10 +218,15 @@ class EvalOptions:
     points_per_ray: int | None = None
     """Render with this many samples per ray instead of the checkpoint's own (None = its own).
     A render setting like chunk_size: the same weights, sampled more densely along each ray."""
+    resume: bool = False
+    """Continue the report.json in `out` that an interrupted evaluation of the same checkpoint,
+    data, split, rig, refinement and samples per ray left (it is rewritten after every scene)."""
 
     def __post_init__(self) -> None:
         if self.points_per_ray is not None and self.points_per_ray < 1:
             raise ValueError(f"EvalOptions.points_per_ray must be >= 1 (or None), got {self.points_per_ray}")
+        if self.resume and self.out is None:
+            raise ValueError("EvalOptions.resume needs `out`, the folder whose report.json it continues")
 
 
 @dataclass(frozen=True)
@@ -252,29 +257,58 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
         model = model.with_points_per_ray(options.points_per_ray)
     dataset = _eval_dataset(options, preset, render)
     count = len(dataset) if options.scenes is None else min(options.scenes, len(dataset))
-    scores = []
-    for index in tqdm(range(count), desc=f"eval {options.split}", unit="scene"):
+
+    def report_of(scores: list[SceneScores]) -> EvalReport:
+        return EvalReport(
+            checkpoint=str(options.checkpoint),
+            preset=preset.name,
+            step=state.step,
+            data=str(options.data),
+            split=options.split,
+            rig=None if options.rig is None else str(options.rig),
+            refinement=options.refinement,
+            points_per_ray=model.config.num_points,
+            summary=summarise(scores),
+            scenes=tuple(scores),
+        )
+
+    scores = _resumed_scores(options, report_of([]), dataset) if options.resume else []
+    for index in tqdm(range(len(scores), count), desc=f"eval {options.split}", unit="scene", total=count, initial=min(len(scores), count)):
         scene_scores, rendered = score_scene(
             model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size, refinement=options.refinement
         )
         scores.append(scene_scores)
         if options.out is not None:
             save_png(options.out / "panels" / f"{scene_scores.scene_id}.png", _scene_panel(rendered, dataset.near, dataset.far))
-    report = EvalReport(
-        checkpoint=str(options.checkpoint),
-        preset=preset.name,
-        step=state.step,
-        data=str(options.data),
-        split=options.split,
-        rig=None if options.rig is None else str(options.rig),
-        refinement=options.refinement,
-        points_per_ray=model.config.num_points,
-        summary=summarise(scores),
-        scenes=tuple(scores),
-    )
+            # after every scene, so a stopped evaluation loses at most one scene (`resume`)
+            (options.out / "report.json").write_text(json.dumps(asdict(report_of(scores)), indent=2))
+    report = report_of(scores[:count])
     if options.out is not None:
         (options.out / "report.json").write_text(json.dumps(asdict(report), indent=2))
     return report
+
+
+_RESUME_KEYS = ("checkpoint", "preset", "step", "data", "split", "rig", "refinement", "points_per_ray")
+
+
+def _resumed_scores(options: EvalOptions, fresh: EvalReport, dataset: SceneRayDataset) -> list[SceneScores]:
+    """The scene scores of the report.json in `options.out` (none if there is none), after checking
+    that it scored what this evaluation scores, scene by scene."""
+    path = options.out / "report.json"
+    if not path.is_file():
+        return []
+    stored = json.loads(path.read_text())
+    expected = asdict(fresh)
+    differing = [key for key in _RESUME_KEYS if stored.get(key) != expected[key]]
+    if differing:
+        details = ", ".join(f"{key}: {stored.get(key)!r} there, {expected[key]!r} now" for key in differing)
+        raise ValueError(f"--resume: {path} is the report of another evaluation ({details}); use another --out")
+    scores = [SceneScores(**{key: value if key == "scene_id" else tuple(value) for key, value in scene.items()}) for scene in stored["scenes"]]
+    for index, scene in enumerate(scores[: len(dataset)]):
+        if dataset.scenes.meta(index).scene_id != scene.scene_id:
+            raise ValueError(f"--resume: {path} scored scene {scene.scene_id} at position {index}, where the split now has "
+                             f"{dataset.scenes.meta(index).scene_id}; use another --out")
+    return scores
 
 
 def _eval_dataset(options: EvalOptions, preset, render: Callable | None) -> SceneRayDataset:

@@ -6,7 +6,7 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
@@ -188,6 +188,28 @@ def test_eval_renders_with_the_asked_samples_per_ray(straight_run, data_dir):
     assert denser.summary.psnr != pytest.approx(own.summary.psnr, abs=1e-9)  # the renders did change
     with pytest.raises(ValueError, match="points_per_ray"):
         EvalOptions(checkpoint=checkpoint, data=data_dir, points_per_ray=0)
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_eval_resumes_the_report_it_left(straight_run, data_dir, tmp_path):
+    options = EvalOptions(checkpoint=straight_run / "checkpoints" / "step_0000020.pt", data=data_dir, out=tmp_path / "eval")
+    first = evaluate(options)
+    path = tmp_path / "eval" / "report.json"
+    stored = json.loads(path.read_text())
+    stored["scenes"][0]["psnr"] = [99.0, 99.0]  # a scene already scored is read back, not rendered again
+    path.write_text(json.dumps(stored))
+    assert evaluate(replace(options, resume=True)).scenes[0].psnr == (99.0, 99.0)
+    path.write_text(json.dumps({**stored, "scenes": []}))  # stopped before its first scene
+    resumed = evaluate(replace(options, resume=True))
+    assert resumed.scenes == first.scenes and json.loads(path.read_text())["summary"] == json.loads(json.dumps(asdict(first.summary)))
+    path.write_text(json.dumps({**stored, "points_per_ray": 7}))
+    with pytest.raises(ValueError, match="another evaluation.*points_per_ray: 7"):
+        evaluate(replace(options, resume=True))
+    path.write_text(json.dumps({**stored, "scenes": [{**stored["scenes"][0], "scene_id": "elsewhere"}]}))
+    with pytest.raises(ValueError, match="scored scene elsewhere at position 0"):
+        evaluate(replace(options, resume=True))
+    with pytest.raises(ValueError, match="resume needs `out`"):
+        EvalOptions(checkpoint=options.checkpoint, data=data_dir, resume=True)
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
