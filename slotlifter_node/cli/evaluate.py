@@ -19,7 +19,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--chunk-size", type=int, default=4096, help="rays rendered at once (memory bound)")
     parser.add_argument(
         "--refine-masks", action="store_true",
-        help="also score the source views after snapping their slot probabilities to the camera image (refined_* metrics)",
+        help="also score the source views after snapping their slot probabilities to the camera image, and novel views "
+        "with those refined masks carried over through the rendered depth (refined_* metrics)",
     )
     parser.add_argument(
         "--points-per-ray", type=int, default=None,

@@ -7,7 +7,9 @@ camera image itself shows those borders. This stage is a fully connected CRF (Kr
 Koltun, NeurIPS 2011) cut to a window: unary terms are the rendered probabilities, the Potts
 pairwise term rewards a pixel for agreeing with nearby pixels of similar colour, and a few
 mean-field steps approximate the posterior. No labels and nothing learned; it needs the image
-the probabilities were rendered for, so it applies to the views a camera took, not to novel views.
+the probabilities were rendered for, so it applies to the views a camera took. A view no camera
+took (a novel view) gets the refined masks of the cameras that see its surface instead
+(`probabilities_seen_from_sources`, `fuse_probabilities`), through the rendered depth.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 from torch import Tensor
+
+from slotlifter_node.model.lifting import sample_maps
+from slotlifter_node.types import SourceViews
 
 
 @dataclass(frozen=True)
@@ -38,9 +43,16 @@ class MaskRefinement:
     weight: float = 3.0
     """Strength of the pairwise term against the rendered probabilities."""
     iterations: int = 5
+    source_tolerance: float = 0.4
+    """Model units: a surface point of a novel view takes a source view's refined probabilities
+    where that view rendered a distance to it within this of the true one (otherwise the view sees
+    something else there). Chosen on val scenes 0-9 (64 samples per ray, the shipped checkpoint,
+    session 17 of the model card): NV-FG-ARI 0.793 unrefined, 0.809 / 0.806 / 0.813 / 0.824 / 0.819
+    at 0.05 / 0.1 / 0.2 / 0.4 / 0.8, 0.819 with any distance; replacing the novel view's own
+    probabilities by the sources' instead of multiplying them gave 0.765-0.795."""
 
     def __post_init__(self) -> None:
-        for name in ("position_sigma", "colour_sigma", "weight"):
+        for name in ("position_sigma", "colour_sigma", "weight", "source_tolerance"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"MaskRefinement.{name} must be positive, got {getattr(self, name)}")
         if self.iterations < 1:
@@ -88,3 +100,30 @@ def _shifted(padded: Tensor, radius: int, dy: int, dx: int) -> Tensor:
     """[V, C, H + 2r, W + 2r] padded by r -> [V, C, H, W]: each pixel's neighbour at (dy, dx)."""
     height, width = padded.shape[-2] - 2 * radius, padded.shape[-1] - 2 * radius
     return padded[..., radius + dy : radius + dy + height, radius + dx : radius + dx + width]
+
+
+def probabilities_seen_from_sources(points: Tensor, source: SourceViews, probs: Tensor, distance: Tensor, tolerance: float) -> tuple[Tensor, Tensor]:
+    """What the source views' masks say about surface points.
+
+    points [B, N, 3] model units (e.g. a view's pixels at its rendered depth); probs [B, V, K, h, w]
+    the source views' (refined) slot probabilities; distance [B, V, h, w] the distance each of
+    their pixels rendered along its ray, model units.
+    Returns the mean probabilities [B, N, K] over the views that see each point - in front of the
+    view, inside its image, and rendered there within `tolerance` of the point's true distance,
+    so a view that sees an occluder there does not count - and seen [B, N] bool (some view does).
+    """
+    (sampled, rendered), visible, _ = sample_maps(points, source, [probs, distance[:, :, None]])  # [B, V, N, K], [B, V, N, 1]
+    true_distance = (points[:, None] - source.cam_to_world[:, :, None, :3, 3]).norm(dim=-1)  # [B, V, N]
+    agrees = visible & ((rendered[..., 0] - true_distance).abs() < tolerance)
+    weights = agrees.to(sampled.dtype)[..., None]
+    count = weights.sum(dim=1)  # [B, N, 1]
+    return (weights * sampled).sum(dim=1) / count.clamp(min=1.0), count[..., 0] > 0
+
+
+def fuse_probabilities(own: Tensor, seen: Tensor, seen_mask: Tensor) -> Tensor:
+    """own, seen [..., K] slot probabilities, seen_mask [...] bool -> [..., K]: own x seen,
+    renormalised, where seen_mask holds, own elsewhere. The floor keeps a slot both sides give
+    almost nothing from zeroing the product when they disagree completely."""
+    product = own * (seen + 1e-3)
+    fused = product / product.sum(dim=-1, keepdim=True)
+    return torch.where(seen_mask[..., None], fused, own)

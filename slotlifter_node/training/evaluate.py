@@ -5,7 +5,8 @@ SSIM of the colours and NV-ARI, NV-FG-ARI and NV-mIoU. The predicted segment of 
 argmax slot; scores are per image, averaged per scene, then over scenes. The trainer's
 validation uses the same code on a few val scenes. With a `MaskRefinement`, the source views are
 also scored after snapping their slot probabilities to the camera image's edges (the refined_*
-metrics); novel views have no camera image, so their scores are the model's alone.
+metrics); novel views have no camera image, so theirs (refined_nv_*) multiply their own
+probabilities by the refined ones of the source views that see their rendered surface.
 """
 
 from __future__ import annotations
@@ -17,35 +18,47 @@ from typing import Callable
 
 import numpy as np
 import torch
+from torch import Tensor
 from tqdm import tqdm
 
 from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, SceneSource, open_scenes
 from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig, load_rig
-from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
+from slotlifter_node.perception.mask_refinement import MaskRefinement, fuse_probabilities, probabilities_seen_from_sources, refine_probabilities
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.training.visualize import colour_labels, panel, save_png
-from slotlifter_node.types import SceneEncoding
+from slotlifter_node.types import SceneEncoding, SourceViews
 
 
 @dataclass(frozen=True, eq=False)
 class ViewPrediction:
-    """What the model rendered for one full view: rgb (H, W, 3) in [0, 1], depth (H, W) model
-    units, segmentation (H, W) int argmax slot (0 = the background slot); refined_segmentation
-    the same after `refine_probabilities` with the view's camera image (None when not refined)."""
+    """What the model rendered for one full view: rgb (H, W, 3) in [0, 1], depth (H, W) distance
+    along each ray, model units, slot_probs [K, H, W]; refined_probs [K, H, W] the same after
+    refinement (with the view's camera image, or a novel view's from the source views; None when
+    not refined)."""
 
     rgb: np.ndarray
     depth: np.ndarray
-    segmentation: np.ndarray
-    refined_segmentation: np.ndarray | None = None
+    slot_probs: Tensor
+    refined_probs: Tensor | None = None
+
+    @property
+    def segmentation(self) -> np.ndarray:
+        """(H, W) int argmax slot (0 = the background slot)."""
+        return self.slot_probs.argmax(dim=0).numpy()
+
+    @property
+    def refined_segmentation(self) -> np.ndarray | None:
+        return None if self.refined_probs is None else self.refined_probs.argmax(dim=0).numpy()
 
 
 @dataclass(frozen=True)
 class SceneScores:
     """Per-view scores of one scene (None where a view has nothing to score, e.g. FG-ARI of a
-    view showing no object). The first three are on novel views, the rest as named."""
+    view showing no object). psnr to nv_miou are on novel views, ari to refined_miou on source
+    views, refined_nv_* on novel views again."""
 
     scene_id: str
     psnr: tuple[float, ...]
@@ -59,6 +72,9 @@ class SceneScores:
     refined_ari: tuple[float | None, ...] = ()
     refined_fg_ari: tuple[float | None, ...] = ()
     refined_miou: tuple[float | None, ...] = ()
+    refined_nv_ari: tuple[float | None, ...] = ()
+    refined_nv_fg_ari: tuple[float | None, ...] = ()
+    refined_nv_miou: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -76,6 +92,9 @@ class MetricSummary:
     refined_ari: float | None = None
     refined_fg_ari: float | None = None
     refined_miou: float | None = None
+    refined_nv_ari: float | None = None
+    refined_nv_fg_ari: float | None = None
+    refined_nv_miou: float | None = None
 
 
 @torch.no_grad()
@@ -88,17 +107,34 @@ def render_view(
     rays = view.target.rays(near, far).to(encoding.slots.device)
     output = model.render_rays(encoding, rays, chunk_size=chunk_size)
     shape = (view.height, view.width)
-    slot_probs = output.slot_probs[0].float().reshape(*shape, -1)  # [H, W, K]
+    slot_probs = output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1).cpu()  # [K, H, W]
     refined = None
     if refinement is not None:
-        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None].to(slot_probs.device)
-        refined = refine_probabilities(slot_probs.permute(2, 0, 1)[None], image, refinement)[0].argmax(dim=0).cpu().numpy()
+        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None]
+        refined = refine_probabilities(slot_probs[None], image, refinement)[0]
     return ViewPrediction(
         rgb=output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
         depth=output.depth[0].float().cpu().numpy().reshape(shape),
-        segmentation=slot_probs.argmax(dim=-1).cpu().numpy(),
-        refined_segmentation=refined,
+        slot_probs=slot_probs,
+        refined_probs=refined,
     )
+
+
+def refined_from_sources(
+    view: FullView, prediction: ViewPrediction, source: SourceViews, sources: list[ViewPrediction], refinement: MaskRefinement
+) -> ViewPrediction:
+    """`prediction` of a view no camera took, with refined_probs: its own probabilities times the
+    refined ones of the `sources` (the renders of `source`'s views, in order) that see the
+    surface it rendered (`probabilities_seen_from_sources`)."""
+    shape = (view.height, view.width)
+    depth = torch.from_numpy(prediction.depth).reshape(-1, 1)
+    points = (view.target.origins + view.target.directions * depth)[None]  # [1, H*W, 3]
+    probs = torch.stack([p.refined_probs for p in sources])[None]  # [1, V, K, H, W]
+    distances = torch.stack([torch.from_numpy(p.depth) for p in sources])[None]  # [1, V, H, W]
+    seen, seen_mask = probabilities_seen_from_sources(points, source.to("cpu"), probs, distances, refinement.source_tolerance)
+    own = prediction.slot_probs.flatten(1).T  # [H*W, K]
+    fused = fuse_probabilities(own, seen[0], seen_mask[0])
+    return replace(prediction, refined_probs=fused.T.reshape(-1, *shape))
 
 
 @torch.no_grad()
@@ -123,6 +159,11 @@ def score_scene(
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
     rendered = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
     rendered += [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
+    if refinement is not None:
+        source, sources = scene.source.batched(), [p for _, p in rendered[: len(source_views)]]
+        if [view.name for view in source_views] != list(scene.source.names):
+            raise ValueError(f"scene {scene.scene_id}: source views {[v.name for v in source_views]} are not the encoded {list(scene.source.names)}")
+        rendered[len(source_views) :] = [(v, refined_from_sources(v, p, source, sources, refinement)) for v, p in rendered[len(source_views) :]]
     source_part, novel_part = rendered[: len(source_views)], rendered[len(source_views) :]
 
     def gt_rgb(view: FullView) -> torch.Tensor:
@@ -140,6 +181,7 @@ def score_scene(
     nv_ari, nv_fg_ari, nv_miou = segmentation_scores(novel_part, lambda p: p.segmentation)
     ari, fg_ari, miou = segmentation_scores(source_part, lambda p: p.segmentation)
     refined = segmentation_scores(source_part, lambda p: p.refined_segmentation) if refinement is not None else ((), (), ())
+    refined_nv = segmentation_scores(novel_part, lambda p: p.refined_segmentation) if refinement is not None else ((), (), ())
     scores = SceneScores(
         scene_id=scene.scene_id,
         psnr=tuple(metrics.psnr(torch.from_numpy(p.rgb), gt_rgb(v)) for v, p in novel_part),
@@ -153,6 +195,9 @@ def score_scene(
         refined_ari=refined[0],
         refined_fg_ari=refined[1],
         refined_miou=refined[2],
+        refined_nv_ari=refined_nv[0],
+        refined_nv_fg_ari=refined_nv[1],
+        refined_nv_miou=refined_nv[2],
     )
     return scores, rendered
 
@@ -323,14 +368,11 @@ def _eval_dataset(options: EvalOptions, preset, render: Callable | None) -> Scen
 
 def _scene_panel(rendered: list[tuple[FullView, ViewPrediction]], near: float, far: float) -> np.ndarray:
     """One panel row per view (source views first), stacked; with refinement a fifth column shows
-    the refined segmentation (black for novel views, which have none)."""
+    the refined segmentation."""
     rows = [
         panel(view.target.rgb.numpy().reshape(view.height, view.width, 3), p.rgb, p.depth, p.segmentation, near, far)
         for view, p in rendered
     ]
-    if any(p.refined_segmentation is not None for _, p in rendered):
-        rows = [
-            np.concatenate([row, np.zeros_like(row[:, : view.width]) if p.refined_segmentation is None else colour_labels(p.refined_segmentation)], axis=1)
-            for row, (view, p) in zip(rows, rendered)
-        ]
+    if all(p.refined_probs is not None for _, p in rendered):
+        rows = [np.concatenate([row, colour_labels(p.refined_segmentation)], axis=1) for row, (_, p) in zip(rows, rendered)]
     return np.concatenate(rows, axis=0)

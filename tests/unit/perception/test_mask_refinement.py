@@ -1,10 +1,15 @@
+import numpy as np
 import pytest
 import torch
 
+from slotlifter_node.geometry.camera import look_at
 from slotlifter_node.perception.mask_refinement import (
     MaskRefinement,
+    fuse_probabilities,
+    probabilities_seen_from_sources,
     refine_probabilities,
 )
+from slotlifter_node.types import SourceViews
 
 
 def _two_colour_view(edge: int, blurred_edge: int, size: int = 24) -> tuple[torch.Tensor, torch.Tensor]:
@@ -55,3 +60,33 @@ def test_mismatched_views_or_pixels_are_refused():
 def test_settings_out_of_range_are_refused(field, value):
     with pytest.raises(ValueError, match=f"MaskRefinement.{field}"):
         MaskRefinement(**{field: value})
+
+
+def _two_cameras_on_the_origin(size: int = 16) -> SourceViews:
+    """Two cameras 2 units from the origin, on the x and y axes, both looking at it."""
+    poses = torch.tensor(np.stack([look_at(np.array(eye), np.zeros(3)) for eye in ([2.0, 0, 0], [0, 2.0, 0])]), dtype=torch.float32)
+    intrinsics = torch.tensor([[20.0, 0, size / 2], [0, 20.0, size / 2], [0, 0, 1]]).expand(2, 3, 3)
+    return SourceViews(torch.zeros(1, 2, 3, size, size), intrinsics[None].clone(), poses[None], torch.ones(1, 2, dtype=torch.bool))
+
+
+def test_a_point_takes_the_masks_of_the_views_that_see_it_and_not_of_those_that_see_an_occluder():
+    source = _two_cameras_on_the_origin()
+    probs = torch.zeros(1, 2, 3, 16, 16)
+    probs[0, 0, 1] = 1.0  # camera 0 says slot 1 everywhere
+    probs[0, 1, 2] = 1.0  # camera 1 says slot 2 everywhere
+    distance = torch.stack([torch.full((16, 16), 2.0), torch.full((16, 16), 1.0)])[None]  # camera 1 sees something 1 unit in front
+    points = torch.tensor([[[0.0, 0.0, 0.0], [0.0, 0.0, 5.0]]])  # the origin; a point outside both images
+    seen, seen_mask = probabilities_seen_from_sources(points, source, probs, distance, tolerance=0.1)
+    assert seen_mask.tolist() == [[True, False]]
+    assert torch.allclose(seen[0, 0], torch.tensor([0.0, 1.0, 0.0]))
+    both, _ = probabilities_seen_from_sources(points, source, probs, distance, tolerance=1.5)  # now camera 1 agrees too
+    assert torch.allclose(both[0, 0], torch.tensor([0.0, 0.5, 0.5]))
+
+
+def test_fusing_multiplies_where_seen_and_keeps_the_own_probabilities_elsewhere():
+    own = torch.tensor([[0.6, 0.4], [0.6, 0.4], [1.0, 0.0]])
+    seen = torch.tensor([[0.1, 0.9], [0.1, 0.9], [0.0, 1.0]])
+    fused = fuse_probabilities(own, seen, torch.tensor([True, False, True]))
+    assert fused.argmax(dim=-1).tolist() == [1, 0, 0]  # agreed; not seen; a complete disagreement keeps the own slot's floor share
+    assert torch.allclose(fused.sum(dim=-1), torch.ones(3))
+    assert torch.equal(fused[1], own[1])

@@ -171,7 +171,7 @@ def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp
     assert report.step == 20 and len(report.scenes) == 1
     scene = report.scenes[0]
     assert len(scene.fg_ari) == 4 and len(scene.nv_fg_ari) == 2 and len(scene.psnr) == 2
-    assert len(scene.refined_fg_ari) == 4  # source views only: novel views have no camera image
+    assert len(scene.refined_fg_ari) == 4 and len(scene.refined_nv_fg_ari) == 2  # novel views refined through the source views
     assert all(value is not None for value in vars(report.summary).values())
     written = json.loads((tmp_path / "eval" / "report.json").read_text())
     assert written["summary"]["psnr"] == pytest.approx(report.summary.psnr)
