@@ -1,6 +1,7 @@
-# Session 16, in progress: stage 4's recipe (session14/blend-novel.yaml) from the shipped stage 5
-# file, trained at 64 samples per ray, the number its evaluation now uses: does the colour path
-# gain from learning at that spacing? Only the colour path trains, so segmentation stays as shipped.
+# Stage 6 (sessions 16-17): stage 4's recipe (session14/blend-novel.yaml) from the shipped stage 5
+# file, trained at 64 samples per ray, the number its evaluation uses. Only the colour path
+# trains, so segmentation stays as shipped. Step 1000 ships (best val-6 PSNR of 500 / 1000 / 1500;
+# stopped at step 1644), exported with session17/ship-32.yaml.
 model:
   decoder:
     lifted_colour: true
