@@ -153,6 +153,8 @@ def score_scene(
     views_per_role: score only the first this many source and novel views (cheap validation).
     refinement: also score the source views' refined segmentation (the refined_* scores).
     """
+    if refinement is not None and views_per_role is not None:
+        raise ValueError("score_scene: refinement carries the source views' masks into the novel views, so it needs every source view (views_per_role None)")
     device = next(model.parameters()).device
     encoding = model.encode_scene(scene.source.batched().to(device))
     source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
@@ -160,9 +162,10 @@ def score_scene(
     rendered = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
     rendered += [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
     if refinement is not None:
-        source, sources = scene.source.batched(), [p for _, p in rendered[: len(source_views)]]
-        if [view.name for view in source_views] != list(scene.source.names):
-            raise ValueError(f"scene {scene.scene_id}: source views {[v.name for v in source_views]} are not the encoded {list(scene.source.names)}")
+        # the encoded views, which may be fewer than the scored ones (single-view presets)
+        by_name = {view.name: p for view, p in rendered[: len(source_views)]}
+        sources = [by_name[name] for name in scene.source.names]
+        source = scene.source.batched()
         rendered[len(source_views) :] = [(v, refined_from_sources(v, p, source, sources, refinement)) for v, p in rendered[len(source_views) :]]
     source_part, novel_part = rendered[: len(source_views)], rendered[len(source_views) :]
 

@@ -15,7 +15,7 @@ import torch
 import yaml
 
 from slotlifter_node.perception.mask_refinement import MaskRefinement
-from slotlifter_node.training.evaluate import EvalOptions, evaluate
+from slotlifter_node.training.evaluate import EvalOptions, evaluate, score_scene
 from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
 from slotlifter_node.types import RenderOutput
 from slotlifter_sim.generate import rerender
@@ -177,6 +177,12 @@ def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp
     assert written["summary"]["psnr"] == pytest.approx(report.summary.psnr)
     assert written["refinement"]["colour_sigma"] == MaskRefinement().colour_sigma
     assert (tmp_path / "eval" / "panels" / f"{scene.scene_id}.png").is_file()
+
+
+def test_refined_scoring_of_a_few_views_is_refused():
+    # novel views are refined from every encoded source view, so cheap validation cannot refine
+    with pytest.raises(ValueError, match="needs every source view"):
+        score_scene(None, None, 0.5, 5.0, views_per_role=1, refinement=MaskRefinement())
 
 
 @pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
