@@ -107,15 +107,15 @@ def render_view(
     rays = view.target.rays(near, far).to(encoding.slots.device)
     output = model.render_rays(encoding, rays, chunk_size=chunk_size)
     shape = (view.height, view.width)
-    slot_probs = output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1).cpu()  # [K, H, W]
+    slot_probs = output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1)  # [K, H, W]
     refined = None
     if refinement is not None:
-        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None]
-        refined = refine_probabilities(slot_probs[None], image, refinement)[0]
+        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None].to(slot_probs.device)
+        refined = refine_probabilities(slot_probs[None], image, refinement)[0].cpu()
     return ViewPrediction(
         rgb=output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
         depth=output.depth[0].float().cpu().numpy().reshape(shape),
-        slot_probs=slot_probs,
+        slot_probs=slot_probs.cpu(),
         refined_probs=refined,
     )
 
@@ -131,7 +131,7 @@ def refined_from_sources(
     points = (view.target.origins + view.target.directions * depth)[None]  # [1, H*W, 3]
     probs = torch.stack([p.refined_probs for p in sources])[None]  # [1, V, K, H, W]
     distances = torch.stack([torch.from_numpy(p.depth) for p in sources])[None]  # [1, V, H, W]
-    seen, seen_mask = probabilities_seen_from_sources(points, source.to("cpu"), probs, distances, refinement.source_tolerance)
+    seen, seen_mask = probabilities_seen_from_sources(points, source, probs, distances, refinement.source_tolerance)
     own = prediction.slot_probs.flatten(1).T  # [H*W, K]
     fused = fuse_probabilities(own, seen[0], seen_mask[0])
     return replace(prediction, refined_probs=fused.T.reshape(-1, *shape))
@@ -151,23 +151,24 @@ def score_scene(
     """Scores of one scene and the renders they came from.
 
     views_per_role: score only the first this many source and novel views (cheap validation).
-    refinement: also score the source views' refined segmentation (the refined_* scores).
+    refinement: also score the refined segmentation of the source views (refined_*) and of the
+        novel views, refined through the source views (refined_nv_*).
     """
     if refinement is not None and views_per_role is not None:
         raise ValueError("score_scene: refinement carries the source views' masks into the novel views, so it needs every source view (views_per_role None)")
     device = next(model.parameters()).device
-    encoding = model.encode_scene(scene.source.batched().to(device))
+    source = scene.source.batched()
+    encoding = model.encode_scene(source.to(device))
     source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
-    rendered = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
-    rendered += [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
+    source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
+    novel_part = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
     if refinement is not None:
         # the encoded views, which may be fewer than the scored ones (single-view presets)
-        by_name = {view.name: p for view, p in rendered[: len(source_views)]}
+        by_name = {view.name: p for view, p in source_part}
         sources = [by_name[name] for name in scene.source.names]
-        source = scene.source.batched()
-        rendered[len(source_views) :] = [(v, refined_from_sources(v, p, source, sources, refinement)) for v, p in rendered[len(source_views) :]]
-    source_part, novel_part = rendered[: len(source_views)], rendered[len(source_views) :]
+        novel_part = [(v, refined_from_sources(v, p, source, sources, refinement)) for v, p in novel_part]
+    rendered = source_part + novel_part
 
     def gt_rgb(view: FullView) -> torch.Tensor:
         return view.target.rgb.reshape(view.height, view.width, 3)
