@@ -95,6 +95,10 @@ class TrainConfig:
     """Weight of the cross-entropy of rendered slots against pseudo-labels (`training.pseudo_labels`:
     a model's own segmentation of the training views, refined with their images; self-training,
     label free; needs `slotlifter train --pseudo-labels DIR`; off in the paper)."""
+    pseudo_label_background_weight: float = 1.0
+    """Weight of the rays labelled background in that loss, relative to object rays; the matching
+    still reads every labelled ray. Below 1 the loss goes where FG-ARI scores; at 0 the object
+    slots take the table (session 18 of the model card: 0.3 gave val FG-ARI +0.04, ARI -0.04)."""
     pseudo_labelled_only: bool = False
     """Train on the scenes the pseudo-label folder labels only (else on all, labelled or not)."""
     depth_input_dropout: float = 0.0
@@ -131,7 +135,8 @@ class TrainConfig:
         )
         for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
-                     "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight"):
+                     "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight",
+                     "pseudo_label_background_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction"):

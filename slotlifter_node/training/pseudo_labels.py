@@ -71,23 +71,26 @@ def make_pseudo_labels(
     return done
 
 
-def pseudo_label_loss(slot_probs: Tensor, labels: Tensor) -> Tensor | None:
+def pseudo_label_loss(slot_probs: Tensor, labels: Tensor, background_weight: float = 1.0) -> Tensor | None:
     """Cross-entropy of the rendered slot probabilities against pseudo-labels, after matching
     each scene's label ids to its slots (Hungarian, on the rays' summed log-probabilities).
 
     Why the matching: labels were made by another forward pass (other weights, maybe other slot
     noise), so label id k need not be slot k now; matching makes the loss blind to a relabelling.
-    slot_probs [B, R, K]; labels [B, R] int64 slot ids, NO_LABEL where none. Returns the mean
-    over labelled rays, None when the batch has none.
+    slot_probs [B, R, K]; labels [B, R] int64 slot ids (0 the background), NO_LABEL where none;
+    background_weight: the weight of rays labelled 0 against 1 for object rays. Returns the
+    weighted mean over labelled rays, None when no ray has weight.
     """
     log_probs = torch.log(slot_probs.float().clamp(min=_EPS))
     targets = torch.full_like(labels, NO_LABEL)
     for scene in range(labels.shape[0]):
         targets[scene] = _matched_targets(log_probs[scene].detach(), labels[scene])
     labelled = targets != NO_LABEL
-    if not labelled.any():
+    weights = torch.where(labels[labelled] == 0, background_weight, 1.0)
+    if weights.sum() == 0:
         return None
-    return -log_probs[labelled].gather(-1, targets[labelled][:, None]).mean()
+    nll = -log_probs[labelled].gather(-1, targets[labelled][:, None])[:, 0]
+    return (weights * nll).sum() / weights.sum()
 
 
 def _matched_targets(log_probs: Tensor, labels: Tensor) -> Tensor:

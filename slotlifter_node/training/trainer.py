@@ -190,7 +190,7 @@ def _self_training(output: RenderOutput, batch: Batch, train: TrainConfig) -> Te
     """The weighted pseudo-label loss of this step, None while it is off or no ray is labelled."""
     if train.pseudo_label_weight == 0:
         return None
-    loss = pseudo_label_loss(output.slot_probs, batch.target_pseudo_label)
+    loss = pseudo_label_loss(output.slot_probs, batch.target_pseudo_label, train.pseudo_label_background_weight)
     return None if loss is None else train.pseudo_label_weight * loss
 
 

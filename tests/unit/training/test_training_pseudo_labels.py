@@ -41,6 +41,16 @@ def test_loss_is_the_cross_entropy_of_the_labelled_rays():
     assert pseudo_label_loss(probs, labels).item() == pytest.approx(-(math.log(0.7) + math.log(0.8)) / 2, rel=1e-5)
 
 
+def test_background_rays_count_by_their_weight_and_the_matching_still_reads_them():
+    # label 0 (the background) on ray 0, object label 5 on ray 1: the matching maps 5 to slot 1
+    probs = torch.tensor([[[0.7, 0.2, 0.1], [0.1, 0.8, 0.1]]])
+    labels = torch.tensor([[0, 5]])
+    assert pseudo_label_loss(probs, labels, background_weight=0.0).item() == pytest.approx(-math.log(0.8), rel=1e-5)
+    weighted = -(0.5 * math.log(0.7) + math.log(0.8)) / 1.5
+    assert pseudo_label_loss(probs, labels, background_weight=0.5).item() == pytest.approx(weighted, rel=1e-5)
+    assert pseudo_label_loss(probs, torch.tensor([[0, NO_LABEL]]), background_weight=0.0) is None
+
+
 def test_loss_is_blind_to_which_ids_the_labels_use():
     torch.manual_seed(0)
     probs = torch.softmax(torch.randn(2, 50, 4), dim=-1)

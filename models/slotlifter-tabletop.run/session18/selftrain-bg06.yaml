@@ -1,0 +1,25 @@
+# Session 18: as selftrain-objects.yaml, with the background-labelled rays at weight 0.6 (object
+# rays only let the object slots take the table: val-6 ARI 0.34 at step 250; at 0.3 val-10 ARI fell 0.820 to 0.779). Only the decoder's partition
+# path trains (blocks, the point-slot mapping, the density scale); the colour path is frozen.
+model:
+  decoder:
+    lifted_colour: true
+    colour_blending: true
+    backdrop_grid: 8
+train:
+  lr: 1.0e-4
+  warmup_steps: 100
+  lr_half_life: 3000
+  max_steps: 1000
+  val_every: 250
+  val_scenes: 6
+  checkpoint_every: 250
+  keep_checkpoints: 6
+  slot_noise_steps: 1
+  lift_anneal_steps: 1
+  slot_guidance_weight: 0.0
+  slot_guidance_render_weight: 0.0
+  pseudo_label_weight: 1.0
+  pseudo_label_background_weight: 0.6
+  pseudo_labelled_only: true
+  trainable: [decoder.blocks, decoder.final_norm, decoder.to_query, decoder.to_key, decoder.log_density_scale]
