@@ -118,6 +118,13 @@ class DecoderConfig:
     the partition frozen (models/slotlifter-tabletop.md, session 14). Not in the paper (IBRNet's idea)."""
     colour_blend_hidden: int = 32
     """Hidden width of the blending's per-view scoring MLP."""
+    density_correction: int = 0
+    """Hidden width of a density correction, 0 = off: a small MLP on each point's decoded feature
+    whose output multiplies the slot density by exp(output) (`DensityCorrection`, zero at init,
+    so trained weights render the same until it trains). The slot density is read from the same
+    logits as the point-slot mapping, so geometry cannot be trained without moving the partition;
+    this path can. Trained on tabletop it cut the rendered depth's error by a fifth, on the table
+    only, for -0.13 dB val PSNR (models/slotlifter-tabletop.md, session 19). Not in the paper."""
     backdrop_grid: int = 0
     """Render the backdrop, 0 = off: what the source views show beyond the far bound (the room past
     the table), found by rendering a backdrop_grid x backdrop_grid grid of each source view's rays
@@ -130,8 +137,9 @@ class DecoderConfig:
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
         _check_probability(self, "drop_path")
-        if self.backdrop_grid < 0:
-            raise ValueError(f"DecoderConfig.backdrop_grid must be >= 0, got {self.backdrop_grid}")
+        for name in ("backdrop_grid", "density_correction"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"DecoderConfig.{name} must be >= 0 (0 = off), got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)

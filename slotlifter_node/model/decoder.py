@@ -100,6 +100,20 @@ class ColourBlending(nn.Module):
         return share * blended + (1 - share) * colour
 
 
+class DensityCorrection(nn.Module):
+    """A log-scale factor [B, N] on each point's slot density from its decoded feature [B, N, D]."""
+
+    def __init__(self, point_dim: int, hidden: int):
+        super().__init__()
+        self.mlp = nn.Sequential(kaiming_linear(point_dim, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+        # zero at init: a trained model renders the same until the correction trains
+        nn.init.zeros_(self.mlp[-1].weight)
+        nn.init.zeros_(self.mlp[-1].bias)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.mlp(x)[..., 0]
+
+
 class PointDecoder(nn.Module):
     """Point features + slots -> density, colour and point-slot weights."""
 
@@ -125,6 +139,7 @@ class PointDecoder(nn.Module):
             nn.init.zeros_(self.lifted_to_colour.weight)
             nn.init.zeros_(self.lifted_to_colour.bias)
         self.colour_blending = ColourBlending(point_dim, 3 + feature_dim, config.colour_blend_hidden) if config.colour_blending else None
+        self.density_correction = DensityCorrection(point_dim, config.density_correction) if config.density_correction else None
 
     def forward(
         self,
@@ -151,6 +166,8 @@ class PointDecoder(nn.Module):
         masked = logits if outside_box is None else _locality(logits, outside_box)
         slot_weights = torch.softmax(masked, dim=-1)
         density = self.log_density_scale.exp() * (slot_weights[..., 1:] * F.relu(logits[..., 1:])).sum(dim=-1)
+        if self.density_correction is not None:
+            density = density * self.density_correction(x).exp()
         colour = self._colour(x, lifted, embedding, slot_weights @ slots, views) if with_colour else None
         return PointDecoding(density=density, colour=colour, slot_weights=slot_weights)
 

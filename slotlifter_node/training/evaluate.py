@@ -58,7 +58,8 @@ class ViewPrediction:
 class SceneScores:
     """Per-view scores of one scene (None where a view has nothing to score, e.g. FG-ARI of a
     view showing no object). psnr to nv_miou are on novel views, ari to refined_miou on source
-    views, refined_nv_* on novel views again."""
+    views, refined_nv_* on novel views again; the depth errors (model units, `metrics.depth_error`)
+    on every pixel with a surface and on the objects' pixels, of the source and the novel views."""
 
     scene_id: str
     psnr: tuple[float, ...]
@@ -75,6 +76,10 @@ class SceneScores:
     refined_nv_ari: tuple[float | None, ...] = ()
     refined_nv_fg_ari: tuple[float | None, ...] = ()
     refined_nv_miou: tuple[float | None, ...] = ()
+    depth_error: tuple[float | None, ...] = ()
+    object_depth_error: tuple[float | None, ...] = ()
+    nv_depth_error: tuple[float | None, ...] = ()
+    nv_object_depth_error: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,10 @@ class MetricSummary:
     refined_nv_ari: float | None = None
     refined_nv_fg_ari: float | None = None
     refined_nv_miou: float | None = None
+    depth_error: float | None = None
+    object_depth_error: float | None = None
+    nv_depth_error: float | None = None
+    nv_object_depth_error: float | None = None
 
 
 @torch.no_grad()
@@ -182,6 +191,14 @@ def score_scene(
             tuple(metrics.matched_miou(truth, labels) for truth, labels in pairs),
         )
 
+    def depth_scores(part, objects_only: bool) -> tuple:
+        """`metrics.depth_error` per view of `part`, on every pixel with a surface or the objects' alone."""
+        return tuple(
+            metrics.depth_error(p.depth, view.target.depth.numpy().reshape(p.depth.shape),
+                                view.target.instance.numpy().reshape(p.depth.shape) > 0 if objects_only else None)
+            for view, p in part
+        )
+
     nv_ari, nv_fg_ari, nv_miou = segmentation_scores(novel_part, lambda p: p.segmentation)
     ari, fg_ari, miou = segmentation_scores(source_part, lambda p: p.segmentation)
     refined = segmentation_scores(source_part, lambda p: p.refined_segmentation) if refinement is not None else ((), (), ())
@@ -202,6 +219,10 @@ def score_scene(
         refined_nv_ari=refined_nv[0],
         refined_nv_fg_ari=refined_nv[1],
         refined_nv_miou=refined_nv[2],
+        depth_error=depth_scores(source_part, objects_only=False),
+        object_depth_error=depth_scores(source_part, objects_only=True),
+        nv_depth_error=depth_scores(novel_part, objects_only=False),
+        nv_object_depth_error=depth_scores(novel_part, objects_only=True),
     )
     return scores, rendered
 

@@ -116,6 +116,13 @@ def matched_miou(gt_instance: np.ndarray, predicted: np.ndarray) -> float | None
     return float(iou[rows, cols].sum() / len(objects))
 
 
+def depth_error(predicted: np.ndarray, truth: np.ndarray, where: np.ndarray | None = None) -> float | None:
+    """Mean absolute error of rendered distances (H, W) against the true ones (NaN = no surface),
+    over the pixels with a surface (and `where`, (H, W) bool, if given); None if there are none."""
+    scored = np.isfinite(truth) if where is None else np.isfinite(truth) & where
+    return float(np.abs(predicted[scored] - truth[scored]).mean()) if scored.any() else None
+
+
 def scene_average(per_scene: list[list[float | None]]) -> float | None:
     """Mean over scenes of each scene's mean over its images; images scored None (nothing to
     score) and scenes left empty are skipped. None when nothing was scored at all."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 import torch
@@ -55,6 +56,23 @@ def test_the_options_beyond_the_paper_start_as_the_papers_model():
     a, b = plain.render_rays(plain.encode_scene(source), rays), grown.render_rays(grown.encode_scene(source), rays)
     torch.testing.assert_close(a.rgb, b.rgb)
     torch.testing.assert_close(a.slot_probs, b.slot_probs)
+
+
+def test_the_density_correction_starts_as_the_plain_model_and_scales_density_only():
+    plain, corrected = _model(), _model(seed=1, density_correction=4)
+    missing = set(corrected.load_state_dict(plain.state_dict(), strict=False).missing_keys)
+    assert missing == {f"decoder.density_correction.mlp.{i}.{kind}" for i in (0, 2) for kind in ("weight", "bias")}
+    source = random_source(batch=1, views=2)
+    rays = rays_of_view(source, view=0).slice(0, 40)
+    a, b = plain.render_rays(plain.encode_scene(source), rays), corrected.render_rays(corrected.encode_scene(source), rays)
+    for name in ("rgb", "depth", "slot_probs"):
+        torch.testing.assert_close(getattr(a, name), getattr(b, name))
+    with torch.no_grad():
+        corrected.decoder.density_correction.mlp[2].bias.fill_(math.log(3.0))
+    inputs = (torch.randn(1, 16, 16), torch.randn(1, 16, 16), torch.randn(1, 5, 32), 8, None)
+    before, after = plain.decoder(*inputs, with_colour=False), corrected.decoder(*inputs, with_colour=False)
+    torch.testing.assert_close(after.density, 3.0 * before.density)
+    torch.testing.assert_close(after.slot_weights, before.slot_weights)  # the partition stays
 
 
 def test_the_backdrop_adds_no_parameters_and_shows_where_rays_are_transparent():
@@ -185,11 +203,14 @@ def test_permuting_slots_permutes_instance_maps_only():
         torch.testing.assert_close(getattr(out_permuted, name), getattr(out, name))
 
 
-@pytest.mark.parametrize("beyond_paper, colour_blending, backdrop_grid", [(False, False, 0), (True, False, 0), (True, True, 0), (True, True, 3)])
-def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper, colour_blending, backdrop_grid):
+@pytest.mark.parametrize(
+    "beyond_paper, colour_blending, backdrop_grid, density_correction", [(False, False, 0, 0), (True, False, 0, 0), (True, True, 0, 0), (True, True, 3, 4)]
+)
+def test_every_parameter_gets_a_finite_nonzero_gradient_after_a_step(beyond_paper, colour_blending, backdrop_grid, density_correction):
     # slot drop-path off: with 2 scenes it would drop the slot MLP of both 4 % of the time
     model = _model(
-        num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper, colour_blending=colour_blending, backdrop_grid=backdrop_grid
+        num_fine_points=4, slot_drop_path=0.0, beyond_paper=beyond_paper, colour_blending=colour_blending, backdrop_grid=backdrop_grid,
+        density_correction=density_correction,
     ).train()
     source = random_source(batch=2, views=2)
     rays = rays_of_view(source, view=0, near=0.5, far=4.5).slice(300, 500)

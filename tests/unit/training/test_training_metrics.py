@@ -9,6 +9,7 @@ from sklearn.metrics import adjusted_rand_score
 
 from slotlifter_node.training.metrics import (
     adjusted_rand_index,
+    depth_error,
     foreground_ari,
     matched_miou,
     psnr,
@@ -84,3 +85,11 @@ def test_miou_hungarian_and_unmatched_objects():
 def test_scene_average_per_image_then_per_scene():
     assert scene_average([[1.0, 0.0, None], [0.5]]) == pytest.approx((0.5 + 0.5) / 2)
     assert scene_average([[None]]) is None
+
+
+def test_depth_error_over_pixels_with_a_surface():
+    truth = np.array([[1.0, 2.0], [np.nan, 4.0]])
+    predicted = np.array([[1.5, 1.0], [9.0, 4.0]])
+    assert depth_error(predicted, truth) == pytest.approx((0.5 + 1.0 + 0.0) / 3)  # the NaN pixel has no surface
+    assert depth_error(predicted, truth, np.array([[False, True], [True, False]])) == pytest.approx(1.0)
+    assert depth_error(predicted, truth, np.array([[False, False], [True, False]])) is None
