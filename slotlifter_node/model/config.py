@@ -134,12 +134,21 @@ class DecoderConfig:
     works on any trained weights (val PSNR 25.3 -> 26.3 dB on tabletop, models/slotlifter-tabletop.md,
     session 15). Not in the paper."""
 
+    unseen_fill: bool = False
+    """Paint the background slot's points that no source view sees (table outside every source
+    camera's view) in the colour the source views show on the background slot, found by the
+    backdrop's probe (so it needs backdrop_grid). The colour MLP has no lifted feature there and
+    renders one grey for every table. No parameters: on the tabletop weights val PSNR 26.86 ->
+    27.34 dB (models/slotlifter-tabletop.md, session 19). Off in every preset. Not in the paper."""
+
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
         _check_probability(self, "drop_path")
         for name in ("backdrop_grid", "density_correction"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DecoderConfig.{name} must be >= 0 (0 = off), got {getattr(self, name)}")
+        if self.unseen_fill and not self.backdrop_grid:
+            raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
 
 
 @dataclass(frozen=True)

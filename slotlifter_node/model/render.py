@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from slotlifter_node.model.decoder import BACKGROUND_SLOT
 from slotlifter_node.model.sampling import segment_lengths
 from slotlifter_node.types import RenderOutput
 
@@ -27,17 +28,29 @@ def compositing_weights(density: Tensor, t: Tensor, near: Tensor, far: Tensor, s
 
 
 def composite(
-    weights: Tensor, colour: Tensor | None, slot_weights: Tensor, t: Tensor, far: Tensor, background: Tensor | None = None
+    weights: Tensor,
+    colour: Tensor | None,
+    slot_weights: Tensor,
+    t: Tensor,
+    far: Tensor,
+    background: Tensor | None = None,
+    unseen_fill: tuple[Tensor, Tensor] | None = None,
 ) -> RenderOutput:
     """Per-ray images from per-point quantities.
 
     weights, t [B, R, P]; colour [B, R, P, 3] or None (then rgb is None); slot_weights [B, R, P, K+1] (index 0 = empty slot);
     far [B, R]; background [B, R, 4]: the RGBA behind each ray, seen through what it leaves
     transparent and taken by its points near far (`beyond_far_weight`) as far as its alpha goes;
-    None: none (black behind). Rays that hit nothing get depth `far`; slot_probs are the weight-averaged object
+    None: none (black behind). unseen_fill: (RGBA [B, R, 4], unseen [B, R, P] bool): the colour
+    that the points no source view sees take by their background-slot weight, as far as its alpha
+    goes (None: off). Rays that hit nothing get depth `far`; slot_probs are the weight-averaged object
     and background slot weights, renormalised over those K slots (uniform on empty rays).
     """
     opacity = weights.sum(dim=-1)
+    if colour is not None and unseen_fill is not None:
+        fill, unseen = unseen_fill
+        share = unseen.to(colour.dtype) * slot_weights[..., BACKGROUND_SLOT] * fill[:, :, None, 3]
+        colour = torch.lerp(colour, fill[:, :, None, :3], share[..., None])
     if colour is not None and background is not None:
         rgb_behind, alpha = background[..., :3], background[..., 3:]
         # what a ray renders near far is the backdrop: the same reading `backdrop_colour` makes of the source views
@@ -66,7 +79,20 @@ def backdrop_colour(depth: Tensor, far: Tensor, colours: Tensor, valid: Tensor) 
     that reaches 1 once those weights sum to BACKDROP_EVIDENCE (0 where no ray shows a backdrop:
     then nothing is known of it, and rendering must not paint one).
     """
-    weight = beyond_far_weight(depth, far) * valid.to(depth.dtype)
+    return _probe_mean(beyond_far_weight(depth, far) * valid.to(depth.dtype), colours)
+
+
+def background_slot_colour(depth: Tensor, far: Tensor, background_probs: Tensor, colours: Tensor, valid: Tensor) -> Tensor:
+    """The colour the source views show on the background slot (the table), from the same probe
+    rays as `backdrop_colour`: background_probs [B, R] each ray's background-slot probability;
+    the rest as there -> [B, 4] RGBA, the mean weighted by that probability on the rays that are
+    not at the far bound."""
+    return _probe_mean(background_probs * (1.0 - beyond_far_weight(depth, far)) * valid.to(depth.dtype), colours)
+
+
+def _probe_mean(weight: Tensor, colours: Tensor) -> Tensor:
+    """weight [B, R], colours [B, R, 3] -> [B, 4]: the weighted mean colour and an alpha that
+    reaches 1 once the weights sum to BACKDROP_EVIDENCE."""
     total = weight.sum(dim=1, keepdim=True)
     colour = (weight[..., None] * colours).sum(dim=1) / total.clamp(min=_SLOT_EPS)
     return torch.cat([colour, (total / BACKDROP_EVIDENCE).clamp(max=1.0)], dim=-1)

@@ -22,10 +22,21 @@ from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
-from slotlifter_node.model.render import backdrop_colour, composite, compositing_weights
+from slotlifter_node.model.render import (
+    backdrop_colour,
+    background_slot_colour,
+    composite,
+    compositing_weights,
+)
 from slotlifter_node.model.sampling import importance_samples, stratified_samples
 from slotlifter_node.model.slot_attention import SlotAttention
-from slotlifter_node.types import LocalityBox, Rays, RenderOutput, SceneEncoding, SourceViews
+from slotlifter_node.types import (
+    LocalityBox,
+    Rays,
+    RenderOutput,
+    SceneEncoding,
+    SourceViews,
+)
 
 
 class SlotLifter(nn.Module):
@@ -94,16 +105,16 @@ class SlotLifter(nn.Module):
         chunk = chunk_size or rays.num_rays
         if isinstance(background_box, (int, float)):
             background_box = LocalityBox(float(background_box))
-        backdrop = None
+        probe = None
         if with_colour and self.config.decoder.backdrop_grid:
-            backdrop = self._backdrop(encoding, rays, background_box, chunk_size, generator)
+            probe = self._probe_colours(encoding, rays, background_box, chunk_size, generator)
         outputs = [
-            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour, backdrop)
+            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour, probe)
             for start in range(0, rays.num_rays, chunk)
         ]
         return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
 
-    def with_points_per_ray(self, points_per_ray: int) -> "SlotLifter":
+    def with_points_per_ray(self, points_per_ray: int) -> SlotLifter:
         """The same network (shared weights, eval mode) sampling another number of points per ray.
         Nothing in the weights depends on the number of samples; only the sampler does."""
         sampling = dataclasses.replace(self.config.sampling, num_points=points_per_ray)
@@ -112,9 +123,10 @@ class SlotLifter(nn.Module):
         return twin.eval()
 
     @torch.no_grad()
-    def _backdrop(self, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
+    def _probe_colours(self, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
         """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered without
-        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry)."""
+        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry),
+        and with `decoder.unseen_fill` [B, 8]: `render.background_slot_colour` of the same rays after it."""
         source, grid = encoding.source, self.config.decoder.backdrop_grid
         height, width = source.image_size
         scale = torch.tensor([width / grid, height / grid], device=source.images.device, dtype=source.intrinsics.dtype)
@@ -122,12 +134,16 @@ class SlotLifter(nn.Module):
         batch, count = source.batch_size, source.num_views * grid * grid
         near, far = rays.near[:, :1].expand(batch, count), rays.far[:, :1].expand(batch, count)
         probe = Rays(origins.reshape(batch, count, 3), directions.reshape(batch, count, 3), near, far)
-        depth = self.render_rays(encoding, probe, background_box=box, chunk_size=chunk_size, generator=generator, with_colour=False).depth
+        rendered = self.render_rays(encoding, probe, background_box=box, chunk_size=chunk_size, generator=generator, with_colour=False)
         # bilinear at the grid's pixel centres, the probe rays' own pixels
         colours = F.interpolate(source.images.flatten(0, 1), size=(grid, grid), mode="bilinear", align_corners=False)
         colours = colours.unflatten(0, (batch, source.num_views)).permute(0, 1, 3, 4, 2).reshape(batch, count, 3)
         valid = source.view_mask[:, :, None].expand(-1, -1, grid * grid).reshape(batch, count)
-        return backdrop_colour(depth.to(colours.dtype), far.to(colours.dtype), colours, valid)
+        depth, far = rendered.depth.to(colours.dtype), far.to(colours.dtype)
+        backdrop = backdrop_colour(depth, far, colours, valid)
+        if not self.config.decoder.unseen_fill:
+            return backdrop
+        return torch.cat([backdrop, background_slot_colour(depth, far, rendered.slot_probs[..., 0].to(colours.dtype), colours, valid)], dim=-1)
 
     def _render_chunk(
         self,
@@ -137,19 +153,20 @@ class SlotLifter(nn.Module):
         box: LocalityBox | None,
         generator,
         with_colour: bool,
-        backdrop: Tensor | None = None,
+        probe: Tensor | None = None,
     ) -> RenderOutput:
-        """backdrop [B, 4]: `_backdrop`'s RGBA, composited behind and near the far end of every ray (None = off)."""
+        """probe [B, 4 or 8]: `_probe_colours`' RGBA, the backdrop composited behind and near the far end
+        of every ray, then the unseen points' fill if there is one (None = off)."""
         keep = None
         if keep_ratio < 1.0:
             draw = torch.rand(rays.origins.shape[:2], device=rays.origins.device, generator=generator)
             keep = draw < keep_ratio  # [B, R]
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
-        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour, backdrop)
+        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour, probe)
         if self.fine_decoder is None:
             return coarse
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
-        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour, backdrop)
+        fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour, probe)
         return dataclasses.replace(fine, coarse=coarse)
 
     def _decode(
@@ -161,7 +178,7 @@ class SlotLifter(nn.Module):
         keep: Tensor | None,
         box: LocalityBox | None,
         with_colour: bool,
-        backdrop: Tensor | None,
+        probe: Tensor | None,
     ) -> tuple[RenderOutput, Tensor]:
         """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
         batch, num_rays, points_per_ray = t.shape
@@ -177,13 +194,19 @@ class SlotLifter(nn.Module):
         decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, _kept(samples, point_keep), with_colour=with_colour)
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
+        per_ray = None if probe is None else _kept_probe(probe, keep, num_rays)
+        unseen_fill = None
+        if per_ray is not None and per_ray.shape[-1] == 8:
+            seen = _kept(samples, point_keep).visible.any(dim=1).reshape(batch, num_rays, points_per_ray)
+            unseen_fill = (per_ray[..., 4:], ~seen)
         output = composite(
             weights,
             None if decoded.colour is None else decoded.colour.reshape(batch, num_rays, points_per_ray, 3),
             decoded.slot_weights.reshape(batch, num_rays, points_per_ray, -1),
             t,
             rays.far,
-            None if backdrop is None else _kept_backdrop(backdrop, keep, num_rays),
+            None if per_ray is None else per_ray[..., :4],
+            unseen_fill,
         )
         return output, weights
 
@@ -196,10 +219,10 @@ def _kept(samples: ViewSamples, keep: Tensor | None) -> ViewSamples:
     return dataclasses.replace(samples, visible=samples.visible & keep[:, None])
 
 
-def _kept_backdrop(backdrop: Tensor, keep: Tensor | None, num_rays: int) -> Tensor:
-    """backdrop [B, 4] RGBA -> [B, R, 4] for each ray, transparent where keep [B, R] drops the lifted
+def _kept_probe(probe: Tensor, keep: Tensor | None, num_rays: int) -> Tensor:
+    """probe [B, C] RGBA colours -> [B, R, C] for each ray, transparent where keep [B, R] drops the lifted
     features (as `_kept`: such a ray reads nothing from the source images)."""
-    per_ray = backdrop[:, None].expand(-1, num_rays, -1)
+    per_ray = probe[:, None].expand(-1, num_rays, -1)
     return per_ray if keep is None else per_ray * keep[..., None].to(per_ray.dtype)
 
 

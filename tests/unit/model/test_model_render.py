@@ -1,4 +1,5 @@
-"""Sampling and volume rendering: sample placement, weights, analytic constant-density case, the backdrop colour."""
+"""Sampling and volume rendering: sample placement, weights, analytic constant-density case, the backdrop colour,
+the unseen points' fill."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import math
 
 import torch
 
-from slotlifter_node.model.render import backdrop_colour, composite, compositing_weights
+from slotlifter_node.model.render import backdrop_colour, background_slot_colour, composite, compositing_weights
 from slotlifter_node.model.sampling import importance_samples, segment_lengths, stratified_samples
 
 
@@ -105,3 +106,32 @@ def test_the_background_shows_behind_a_ray_and_at_its_points_near_far_as_far_as_
     torch.testing.assert_close(half.rgb[0, 0], 0.5 * 0.4 + 0.2 * (0.875 * 0.4 + 0.125 * red) + 0.15 * red)
     unknown = composite(weights, colour, slots, t, far, torch.tensor([[[1.0, 0.0, 0.0, 0.0]]]))
     torch.testing.assert_close(unknown.rgb, composite(weights, colour, slots, t, far).rgb)
+
+
+def test_background_slot_colour_weighs_the_rays_by_their_background_probability_before_far():
+    far = torch.full((1, 4), 5.0)
+    depth = torch.tensor([[2.0, 2.0, 5.0, 2.0]])  # the third ray is at far: the backdrop's, not the table's
+    background = torch.tensor([[1.0, 0.5, 1.0, 1.0]])
+    colours = torch.tensor([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.5, 0.5]]])
+    valid = torch.tensor([[True, True, True, False]])
+    # weights 1 and 0.5: the mean (2/3 red, 1/3 green), alpha 1.5 of the evidence 2
+    expected = torch.tensor([[2 / 3, 1 / 3, 0.0, 0.75]])
+    torch.testing.assert_close(background_slot_colour(depth, far, background, colours, valid), expected)
+
+
+def test_unseen_points_take_the_fill_by_their_background_weight_and_its_alpha():
+    t = torch.tensor([[[1.0, 2.0, 3.0]]])
+    weights = torch.tensor([[[0.2, 0.3, 0.4]]])
+    colour = torch.full((1, 1, 3, 3), 0.4)
+    # slot weights [empty, background, object]: points 0 and 1 on the background, point 2 half on an object
+    slots = torch.tensor([[[[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.5, 0.5]]]])
+    far = torch.full((1, 1), 5.0)
+    unseen = torch.tensor([[[True, False, True]]])  # point 1 some source view sees: it keeps its colour
+    green = torch.tensor([0.0, 1.0, 0.0])
+    out = composite(weights, colour, slots, t, far, None, (torch.tensor([[[0.0, 1.0, 0.0, 1.0]]]), unseen))
+    torch.testing.assert_close(out.rgb[0, 0], 0.2 * green + 0.3 * 0.4 + 0.4 * (0.5 * 0.4 + 0.5 * green))
+    half = composite(weights, colour, slots, t, far, None, (torch.tensor([[[0.0, 1.0, 0.0, 0.5]]]), unseen))
+    torch.testing.assert_close(half.rgb[0, 0], 0.2 * (0.5 * 0.4 + 0.5 * green) + 0.3 * 0.4 + 0.4 * (0.75 * 0.4 + 0.25 * green))
+    plain = composite(weights, colour, slots, t, far)
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(out, name), getattr(plain, name))

@@ -84,7 +84,7 @@ def test_the_backdrop_adds_no_parameters_and_shows_where_rays_are_transparent():
     rays = rays_of_view(source, view=0).slice(0, 40)
     encoding = with_backdrop.encode_scene(source)
     before, after = plain.render_rays(plain.encode_scene(source), rays), with_backdrop.render_rays(encoding, rays)
-    backdrop = with_backdrop._backdrop(encoding, rays, None, None, None)
+    backdrop = with_backdrop._probe_colours(encoding, rays, None, None, None)
     assert ((backdrop[:, :3] > 0) & (backdrop[:, :3] < 1)).all() and backdrop[0, 3] > 0
     assert (after.rgb - before.rgb).abs().max() > 1e-3
     for name in ("depth", "opacity", "slot_probs"):
@@ -98,10 +98,30 @@ def test_the_backdrop_is_what_the_source_views_show_beyond_far():
     source = dataclasses.replace(random_source(batch=1, views=2), images=torch.zeros(1, 2, 3, 32, 32))
     source.images[0, 0, 1] = 1.0  # view 0 green, view 1 black
     rays = rays_of_view(source, view=0).slice(0, 8)
-    torch.testing.assert_close(model._backdrop(model.encode_scene(source), rays, None, None, None), torch.tensor([[0.0, 0.5, 0.0, 1.0]]))
+    torch.testing.assert_close(model._probe_colours(model.encode_scene(source), rays, None, None, None), torch.tensor([[0.0, 0.5, 0.0, 1.0]]))
     torch.testing.assert_close(model.render_rays(model.encode_scene(source), rays).rgb, torch.tensor([0.0, 0.5, 0.0]).expand(1, 8, 3))
     padded = dataclasses.replace(source, view_mask=torch.tensor([[True, False]]))
-    torch.testing.assert_close(model._backdrop(model.encode_scene(padded), rays, None, None, None), torch.tensor([[0.0, 1.0, 0.0, 1.0]]))
+    torch.testing.assert_close(model._probe_colours(model.encode_scene(padded), rays, None, None, None), torch.tensor([[0.0, 1.0, 0.0, 1.0]]))
+
+
+def test_the_unseen_fill_adds_no_parameters_and_needs_the_backdrop_probe():
+    plain, filled = _model(colour_blending=True, backdrop_grid=2), _model(colour_blending=True, backdrop_grid=2, unseen_fill=True)
+    filled.load_state_dict(plain.state_dict())  # strict: the same tensors
+    source = random_source(batch=1, views=2)
+    # rays of a camera turned away from the source views' frusta: most of their points no source view sees
+    away = dataclasses.replace(source, cam_to_world=source.cam_to_world.clone())
+    away.cam_to_world[:, 0, :3, :3] = -away.cam_to_world[:, 0, :3, :3]
+    rays = rays_of_view(away, view=0).slice(0, 40)
+    encoding = filled.encode_scene(source)
+    probe = filled._probe_colours(encoding, rays, None, None, None)
+    assert probe.shape == (1, 8) and ((probe[:, 4:7] >= 0) & (probe[:, 4:7] <= 1)).all()
+    torch.testing.assert_close(probe[:, :4], plain._probe_colours(plain.encode_scene(source), rays, None, None, None))
+    before, after = plain.render_rays(plain.encode_scene(source), rays), filled.render_rays(encoding, rays)
+    assert (after.rgb - before.rgb).abs().max() > 1e-3
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+    with pytest.raises(ValueError, match="backdrop_grid"):
+        tiny_config(colour_blending=True, unseen_fill=True)
 
 
 def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_through():
