@@ -7,8 +7,17 @@ import math
 
 import torch
 
-from slotlifter_node.model.render import backdrop_colour, background_slot_colour, composite, compositing_weights
-from slotlifter_node.model.sampling import importance_samples, segment_lengths, stratified_samples
+from slotlifter_node.model.render import (
+    backdrop_colour,
+    background_slot_colour,
+    composite,
+    compositing_weights,
+)
+from slotlifter_node.model.sampling import (
+    importance_samples,
+    segment_lengths,
+    stratified_samples,
+)
 
 
 def test_stratified_samples_one_per_bin_sorted():
