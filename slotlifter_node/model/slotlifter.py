@@ -191,13 +191,14 @@ class SlotLifter(nn.Module):
         lifted = self.lifting(samples, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
-        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, _kept(samples, point_keep), with_colour=with_colour)
+        kept = _kept(samples, point_keep)
+        decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, kept, with_colour=with_colour)
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         per_ray = None if probe is None else _kept_probe(probe, keep, num_rays)
         unseen_fill = None
         if per_ray is not None and per_ray.shape[-1] == 8:
-            seen = _kept(samples, point_keep).visible.any(dim=1).reshape(batch, num_rays, points_per_ray)
+            seen = kept.visible.any(dim=1).reshape(batch, num_rays, points_per_ray)
             unseen_fill = (per_ray[..., 4:], ~seen)
         output = composite(
             weights,
