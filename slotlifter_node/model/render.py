@@ -43,13 +43,15 @@ def composite(
     transparent and taken by its points near far (`beyond_far_weight`) as far as its alpha goes;
     None: none (black behind). unseen_fill: (RGBA [B, R, 4], unseen [B, R, P] bool): the colour
     that the points no source view sees take by their background-slot weight, as far as its alpha
-    goes (None: off). Rays that hit nothing get depth `far`; slot_probs are the weight-averaged object
+    goes and fading out where the backdrop takes over (None: off). Rays that hit nothing get depth `far`; slot_probs are the weight-averaged object
     and background slot weights, renormalised over those K slots (uniform on empty rays).
     """
     opacity = weights.sum(dim=-1)
     if colour is not None and unseen_fill is not None:
         fill, unseen = unseen_fill
-        share = unseen.to(colour.dtype) * slot_weights[..., BACKGROUND_SLOT] * fill[:, :, None, 3]
+        # near far a ray is on the backdrop, not the table: that colour is the backdrop reading's
+        on_table = 1.0 - beyond_far_weight(t, far[..., None])
+        share = unseen.to(colour.dtype) * slot_weights[..., BACKGROUND_SLOT] * on_table * fill[:, :, None, 3]
         colour = torch.lerp(colour, fill[:, :, None, :3], share[..., None])
     if colour is not None and background is not None:
         rgb_behind, alpha = background[..., :3], background[..., 3:]

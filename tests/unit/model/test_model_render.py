@@ -144,3 +144,15 @@ def test_unseen_points_take_the_fill_by_their_background_weight_and_its_alpha():
     plain = composite(weights, colour, slots, t, far)
     for name in ("depth", "opacity", "slot_probs"):
         torch.testing.assert_close(getattr(out, name), getattr(plain, name))
+
+
+def test_the_unseen_fill_fades_out_where_the_backdrop_takes_over():
+    # one background point each at 0.5 far (table), 0.95 far (a quarter backdrop) and far (all backdrop)
+    t = torch.tensor([[[2.5, 4.75, 5.0]]])
+    weights = torch.tensor([[[0.2, 0.3, 0.4]]])
+    colour = torch.full((1, 1, 3, 3), 0.4)
+    slots = torch.tensor([[[[0.0, 1.0, 0.0]] * 3]])
+    unseen = torch.ones(1, 1, 3, dtype=torch.bool)
+    green = torch.tensor([0.0, 1.0, 0.0])
+    out = composite(weights, colour, slots, t, torch.full((1, 1), 5.0), None, (torch.tensor([[[0.0, 1.0, 0.0, 1.0]]]), unseen))
+    torch.testing.assert_close(out.rgb[0, 0], 0.2 * green + 0.3 * (0.25 * 0.4 + 0.75 * green) + 0.4 * 0.4)
