@@ -138,8 +138,10 @@ class DecoderConfig:
     """Paint the background slot's points that no source view sees (table outside every source
     camera's view) in the colour the source views show on the background slot, found by the
     backdrop's probe (so it needs backdrop_grid). The colour MLP has no lifted feature there and
-    renders one grey for every table. No parameters: on the tabletop weights val PSNR 26.86 ->
-    27.34 dB (models/slotlifter-tabletop.md, session 19). Off in every preset. Not in the paper."""
+    renders one grey for every table; it fades out near the far bound, where the backdrop's colour
+    takes over. No parameters: on the tabletop weights test PSNR 25.90 -> 26.13 dB, val 26.86 ->
+    27.32 (models/slotlifter-tabletop.md, session 20; on in the shipped file). Off in every preset.
+    Not in the paper."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")

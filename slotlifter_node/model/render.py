@@ -47,16 +47,16 @@ def composite(
     and background slot weights, renormalised over those K slots (uniform on empty rays).
     """
     opacity = weights.sum(dim=-1)
+    at_far = beyond_far_weight(t, far[..., None]) if colour is not None else None  # [B, R, P]
     if colour is not None and unseen_fill is not None:
         fill, unseen = unseen_fill
         # near far a ray is on the backdrop, not the table: that colour is the backdrop reading's
-        on_table = 1.0 - beyond_far_weight(t, far[..., None])
-        share = unseen.to(colour.dtype) * slot_weights[..., BACKGROUND_SLOT] * on_table * fill[:, :, None, 3]
+        share = unseen.to(colour.dtype) * slot_weights[..., BACKGROUND_SLOT] * (1.0 - at_far) * fill[:, :, None, 3]
         colour = torch.lerp(colour, fill[:, :, None, :3], share[..., None])
     if colour is not None and background is not None:
         rgb_behind, alpha = background[..., :3], background[..., 3:]
         # what a ray renders near far is the backdrop: the same reading `backdrop_colour` makes of the source views
-        colour = torch.lerp(colour, rgb_behind[:, :, None], (beyond_far_weight(t, far[..., None])[..., None] * alpha[:, :, None]))
+        colour = torch.lerp(colour, rgb_behind[:, :, None], at_far[..., None] * alpha[:, :, None])
     rgb = None if colour is None else (weights[..., None] * colour).sum(dim=-2)
     if rgb is not None and background is not None:
         rgb = rgb + (1.0 - opacity)[..., None] * alpha * rgb_behind

@@ -197,7 +197,7 @@ class SlotLifter(nn.Module):
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         per_ray = None if probe is None else _kept_probe(probe, keep, num_rays)
         unseen_fill = None
-        if per_ray is not None and per_ray.shape[-1] == 8:
+        if per_ray is not None and self.config.decoder.unseen_fill:
             seen = kept.visible.any(dim=1).reshape(batch, num_rays, points_per_ray)
             unseen_fill = (per_ray[..., 4:], ~seen)
         output = composite(
