@@ -143,6 +143,15 @@ class DecoderConfig:
     27.32 (models/slotlifter-tabletop.md, session 20; on in the shipped file). Off in every preset.
     Not in the paper."""
 
+    separate_appearance: bool = False
+    """A second decoder of the same shape, with weights of its own, renders the colour (its own
+    density, slot mixture and colour, backdrop probe included); this one then renders only depth,
+    opacity and slot probabilities. Each point's density and colour are read from its slot
+    mixture, so the partition that segments best and the one that renders best pull apart
+    (self-training on tabletop: FG-ARI +0.04, PSNR -0.45 dB; models/slotlifter-tabletop.md,
+    session 18); with two decoders each keeps its own. Both read the same slots and lifted
+    features. Not in the paper."""
+
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
         _check_probability(self, "drop_path")
@@ -181,6 +190,8 @@ class ModelConfig:
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
 
     def __post_init__(self) -> None:
+        if self.decoder.separate_appearance and self.num_fine_points:
+            raise ValueError("ModelConfig: decoder.separate_appearance is for single-pass models; set sampling.num_fine_points to 0")
         if self.point_dim % self.decoder.num_heads or (self.point_dim // self.decoder.self_attention_width_ratio) % self.decoder.num_heads:
             raise ValueError(
                 f"ModelConfig: point_dim {self.point_dim} and point_dim/{self.decoder.self_attention_width_ratio} "

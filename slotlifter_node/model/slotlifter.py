@@ -52,6 +52,8 @@ class SlotLifter(nn.Module):
         self.decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim, config.feature_dim)
         # coarse-to-fine (ScanNet, DTU) uses a second decoder on the coarse + fine points
         self.fine_decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim, config.feature_dim) if config.num_fine_points else None
+        # decoder.separate_appearance: the colour's own decoder, so the partition need not also render best
+        self.appearance_decoder = PointDecoder(config.decoder, config.point_dim, config.slot_dim, config.feature_dim) if config.decoder.separate_appearance else None
 
     def encode_scene(self, source: SourceViews, *, slot_noise: float = 0.0, init_slots: Tensor | None = None) -> SceneEncoding:
         """Features and slots of a batch of frame sets.
@@ -99,17 +101,38 @@ class SlotLifter(nn.Module):
         generator: for the stratified jitter (training mode only) and the keep-ratio draw.
         with_colour: False skips the colour path (the colour MLP, colour blending): `rgb` is None
             and depth, opacity and slot probabilities are the same. Masks and clouds need no colour.
+        With `decoder.separate_appearance`, `rgb` is the appearance decoder's render of the same
+        points and everything else the decoder's.
         """
         if not 0.0 <= lift_keep_ratio <= 1.0:
             raise ValueError(f"render_rays: lift_keep_ratio must be in [0, 1], got {lift_keep_ratio}")
-        chunk = chunk_size or rays.num_rays
         if isinstance(background_box, (int, float)):
             background_box = LocalityBox(float(background_box))
+        if self.appearance_decoder is None or not with_colour:
+            return self._render(self.decoder, encoding, rays, lift_keep_ratio, background_box, chunk_size, generator, with_colour)
+        # both passes must draw the same sample jitter and dropped rays: one generator, rewound
+        if generator is None:
+            generator = torch.Generator(device=rays.origins.device)
+            generator.manual_seed(int(torch.randint(2**62, (1,))))
+        settings, state = (lift_keep_ratio, background_box, chunk_size, generator), generator.get_state()
+        partition = self._render(self.decoder, encoding, rays, *settings, with_colour=False)
+        generator.set_state(state)
+        appearance = self._render(self.appearance_decoder, encoding, rays, *settings, with_colour=True)
+        return dataclasses.replace(partition, rgb=appearance.rgb)
+
+    def _render(
+        self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, keep_ratio: float, box: LocalityBox | None,
+        chunk_size: int | None, generator, with_colour: bool,
+    ) -> RenderOutput:
+        """`render_rays` with `decoder` (and the fine decoder, if any) in chunks of rays."""
+        chunk = chunk_size or rays.num_rays
+        # forked with or without colour, so the target rays draw the same jitter either way
+        probe_generator = _forked(generator)
         probe = None
         if with_colour and self.config.decoder.backdrop_grid:
-            probe = self._probe_colours(encoding, rays, background_box, chunk_size, generator)
+            probe = self._probe_colours(decoder, encoding, rays, box, chunk_size, probe_generator)
         outputs = [
-            self._render_chunk(encoding, rays.slice(start, start + chunk), lift_keep_ratio, background_box, generator, with_colour, probe)
+            self._render_chunk(decoder, encoding, rays.slice(start, start + chunk), keep_ratio, box, generator, with_colour, probe)
             for start in range(0, rays.num_rays, chunk)
         ]
         return outputs[0] if len(outputs) == 1 else _concatenate(outputs)
@@ -123,8 +146,8 @@ class SlotLifter(nn.Module):
         return twin.eval()
 
     @torch.no_grad()
-    def _probe_colours(self, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
-        """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered without
+    def _probe_colours(self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
+        """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered by `decoder` without
         colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry),
         and with `decoder.unseen_fill` [B, 8]: `render.background_slot_colour` of the same rays after it."""
         source, grid = encoding.source, self.config.decoder.backdrop_grid
@@ -134,7 +157,7 @@ class SlotLifter(nn.Module):
         batch, count = source.batch_size, source.num_views * grid * grid
         near, far = rays.near[:, :1].expand(batch, count), rays.far[:, :1].expand(batch, count)
         probe = Rays(origins.reshape(batch, count, 3), directions.reshape(batch, count, 3), near, far)
-        rendered = self.render_rays(encoding, probe, background_box=box, chunk_size=chunk_size, generator=generator, with_colour=False)
+        rendered = self._render(decoder, encoding, probe, 1.0, box, chunk_size, generator, with_colour=False)
         # bilinear at the grid's pixel centres, the probe rays' own pixels
         colours = F.interpolate(source.images.flatten(0, 1), size=(grid, grid), mode="bilinear", align_corners=False)
         colours = colours.unflatten(0, (batch, source.num_views)).permute(0, 1, 3, 4, 2).reshape(batch, count, 3)
@@ -147,6 +170,7 @@ class SlotLifter(nn.Module):
 
     def _render_chunk(
         self,
+        decoder: PointDecoder,
         encoding: SceneEncoding,
         rays: Rays,
         keep_ratio: float,
@@ -162,7 +186,7 @@ class SlotLifter(nn.Module):
             draw = torch.rand(rays.origins.shape[:2], device=rays.origins.device, generator=generator)
             keep = draw < keep_ratio  # [B, R]
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
-        coarse, weights = self._decode(self.decoder, encoding, rays, t, keep, box, with_colour, probe)
+        coarse, weights = self._decode(decoder, encoding, rays, t, keep, box, with_colour, probe)
         if self.fine_decoder is None:
             return coarse
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
@@ -210,6 +234,13 @@ class SlotLifter(nn.Module):
             unseen_fill,
         )
         return output, weights
+
+
+def _forked(generator: torch.Generator | None) -> torch.Generator | None:
+    """A new generator seeded by one draw of `generator` (None for None)."""
+    if generator is None:
+        return None
+    return torch.Generator(device=generator.device).manual_seed(int(torch.randint(2**62, (1,), generator=generator, device=generator.device)))
 
 
 def _kept(samples: ViewSamples, keep: Tensor | None) -> ViewSamples:

@@ -184,6 +184,23 @@ def average_weights(sources: list[str | Path], destination: str | Path) -> Path:
     return save_checkpoint(destination, model, preset, step=state.step)
 
 
+def attach_appearance(partition: str | Path, appearance: str | Path, destination: str | Path, *, half: bool = False) -> Path:
+    """One optimiser-free checkpoint with `decoder.separate_appearance`: `partition`'s weights
+    and config, and `appearance`'s decoder as the appearance decoder. Both must be one model with
+    the same weights outside their decoders (e.g. a fine-tune of the decoder's partition path from
+    `appearance`): the appearance decoder has to read the slots and features it was trained on.
+    Its step is the partition's. half: store float16, as `export_half`."""
+    (model, preset, state), (look, look_preset, _) = load_checkpoint(partition), load_checkpoint(appearance)
+    _check_same_model(Path(appearance), look_preset, preset)
+    for name, tensor in look.state_dict().items():
+        if not name.startswith("decoder.") and not torch.equal(tensor, model.state_dict()[name]):
+            raise CheckpointError(f"{appearance}: {name} differs from {partition}'s; the appearance decoder would read slots or features it was not trained on")
+    combined = with_overrides(preset, {"model": {"decoder": {"separate_appearance": True}}})
+    twin = SlotLifter(combined.model)
+    twin.load_state_dict(model.state_dict() | {f"appearance_decoder.{name}": tensor for name, tensor in look.decoder.state_dict().items()})
+    return save_checkpoint(destination, twin, combined, step=state.step, half=half)
+
+
 def _read(path: Path, map_location) -> dict:
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")

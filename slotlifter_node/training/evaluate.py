@@ -34,12 +34,12 @@ from slotlifter_node.types import SceneEncoding, SourceViews
 
 @dataclass(frozen=True, eq=False)
 class ViewPrediction:
-    """What the model rendered for one full view: rgb (H, W, 3) in [0, 1], depth (H, W) distance
-    along each ray, model units, slot_probs [K, H, W]; refined_probs [K, H, W] the same after
-    refinement (with the view's camera image, or a novel view's from the source views; None when
-    not refined)."""
+    """What the model rendered for one full view: rgb (H, W, 3) in [0, 1] (None when rendered
+    without colour), depth (H, W) distance along each ray, model units, slot_probs [K, H, W];
+    refined_probs [K, H, W] the same after refinement (with the view's camera image, or a novel
+    view's from the source views; None when not refined)."""
 
-    rgb: np.ndarray
+    rgb: np.ndarray | None
     depth: np.ndarray
     slot_probs: Tensor
     refined_probs: Tensor | None = None
@@ -108,13 +108,14 @@ class MetricSummary:
 
 @torch.no_grad()
 def render_view(
-    model, encoding: SceneEncoding, view: FullView, near: float, far: float, chunk_size: int, refinement: MaskRefinement | None = None
+    model, encoding: SceneEncoding, view: FullView, near: float, far: float, chunk_size: int, refinement: MaskRefinement | None = None,
+    with_colour: bool = True,
 ) -> ViewPrediction:
     """Render every pixel of `view` from a batch-of-one encoding (model in eval mode); with
     `refinement`, also refine its slot probabilities with the view's ground-truth image (the
-    camera image, for a source view)."""
+    camera image, for a source view). with_colour False: no rgb (masks need none), faster."""
     rays = view.target.rays(near, far).to(encoding.slots.device)
-    output = model.render_rays(encoding, rays, chunk_size=chunk_size)
+    output = model.render_rays(encoding, rays, chunk_size=chunk_size, with_colour=with_colour)
     shape = (view.height, view.width)
     slot_probs = output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1)  # [K, H, W]
     refined = None
@@ -122,7 +123,7 @@ def render_view(
         image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None].to(slot_probs.device)
         refined = refine_probabilities(slot_probs[None], image, refinement)[0].cpu()
     return ViewPrediction(
-        rgb=output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
+        rgb=None if output.rgb is None else output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
         depth=output.depth[0].float().cpu().numpy().reshape(shape),
         slot_probs=slot_probs.cpu(),
         refined_probs=refined,

@@ -65,7 +65,8 @@ def make_pseudo_labels(
         missing = [view for view in scene.views if view.role in roles and view.name not in labels]
         encoding = model.encode_scene(scene.source.batched())
         for view in missing:
-            labels[view.name] = render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement).refined_segmentation.astype(np.uint8)
+            rendered = render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement, with_colour=False)
+            labels[view.name] = rendered.refined_segmentation.astype(np.uint8)
         write_scene_labels(out, scene.scene_id, labels)
         done += 1
     return done

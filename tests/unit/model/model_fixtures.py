@@ -22,11 +22,12 @@ torch.set_flush_denormal(True)
 
 def tiny_config(num_fine_points: int = 0, view_aggregation: str = "mean_var", slot_drop_path: float = 0.2,
                 beyond_paper: bool = False, colour_blending: bool = False, backdrop_grid: int = 0,
-                density_correction: int = 0, unseen_fill: bool = False) -> ModelConfig:
+                density_correction: int = 0, unseen_fill: bool = False, separate_appearance: bool = False) -> ModelConfig:
     """beyond_paper: the encoder's input skip and detail map and the decoder's lifted colour on
     (each starts as the paper's model); colour_blending: the decoder's colour blending on;
     backdrop_grid: the decoder's backdrop colour probe grid; density_correction: its hidden width;
-    unseen_fill: the decoder's fill of the points no source view sees."""
+    unseen_fill: the decoder's fill of the points no source view sees; separate_appearance: a
+    second decoder for the colour."""
     return ModelConfig(
         encoder=EncoderConfig(feature_dim=16, stem_width=8, stage_widths=(8, 16, 32), stage_blocks=(1, 1, 1), input_skip=beyond_paper,
                               detail_map=beyond_paper),
@@ -34,7 +35,8 @@ def tiny_config(num_fine_points: int = 0, view_aggregation: str = "mean_var", sl
         lifting=LiftingConfig(point_dim=16, view_aggregation=view_aggregation),
         decoder=DecoderConfig(num_blocks=2, colour_hidden=16, colour_layers=2, lifted_colour=beyond_paper,
                               colour_blending=colour_blending, colour_blend_hidden=8, backdrop_grid=backdrop_grid,
-                              density_correction=density_correction, unseen_fill=unseen_fill),
+                              density_correction=density_correction, unseen_fill=unseen_fill,
+                              separate_appearance=separate_appearance),
         sampling=SamplingConfig(num_points=8, num_fine_points=num_fine_points),
     )
 

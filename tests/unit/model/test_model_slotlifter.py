@@ -84,7 +84,7 @@ def test_the_backdrop_adds_no_parameters_and_shows_where_rays_are_transparent():
     rays = rays_of_view(source, view=0).slice(0, 40)
     encoding = with_backdrop.encode_scene(source)
     before, after = plain.render_rays(plain.encode_scene(source), rays), with_backdrop.render_rays(encoding, rays)
-    backdrop = with_backdrop._probe_colours(encoding, rays, None, None, None)
+    backdrop = with_backdrop._probe_colours(with_backdrop.decoder, encoding, rays, None, None, None)
     assert ((backdrop[:, :3] > 0) & (backdrop[:, :3] < 1)).all() and backdrop[0, 3] > 0
     assert (after.rgb - before.rgb).abs().max() > 1e-3
     for name in ("depth", "opacity", "slot_probs"):
@@ -98,10 +98,10 @@ def test_the_backdrop_is_what_the_source_views_show_beyond_far():
     source = dataclasses.replace(random_source(batch=1, views=2), images=torch.zeros(1, 2, 3, 32, 32))
     source.images[0, 0, 1] = 1.0  # view 0 green, view 1 black
     rays = rays_of_view(source, view=0).slice(0, 8)
-    torch.testing.assert_close(model._probe_colours(model.encode_scene(source), rays, None, None, None), torch.tensor([[0.0, 0.5, 0.0, 1.0]]))
+    torch.testing.assert_close(model._probe_colours(model.decoder, model.encode_scene(source), rays, None, None, None), torch.tensor([[0.0, 0.5, 0.0, 1.0]]))
     torch.testing.assert_close(model.render_rays(model.encode_scene(source), rays).rgb, torch.tensor([0.0, 0.5, 0.0]).expand(1, 8, 3))
     padded = dataclasses.replace(source, view_mask=torch.tensor([[True, False]]))
-    torch.testing.assert_close(model._probe_colours(model.encode_scene(padded), rays, None, None, None), torch.tensor([[0.0, 1.0, 0.0, 1.0]]))
+    torch.testing.assert_close(model._probe_colours(model.decoder, model.encode_scene(padded), rays, None, None, None), torch.tensor([[0.0, 1.0, 0.0, 1.0]]))
 
 
 def test_the_unseen_fill_adds_no_parameters_and_needs_the_backdrop_probe():
@@ -113,9 +113,9 @@ def test_the_unseen_fill_adds_no_parameters_and_needs_the_backdrop_probe():
     away.cam_to_world[:, 0, :3, :3] = -away.cam_to_world[:, 0, :3, :3]
     rays = rays_of_view(away, view=0).slice(0, 40)
     encoding = filled.encode_scene(source)
-    probe = filled._probe_colours(encoding, rays, None, None, None)
+    probe = filled._probe_colours(filled.decoder, encoding, rays, None, None, None)
     assert probe.shape == (1, 8) and ((probe[:, 4:7] >= 0) & (probe[:, 4:7] <= 1)).all()
-    torch.testing.assert_close(probe[:, :4], plain._probe_colours(plain.encode_scene(source), rays, None, None, None))
+    torch.testing.assert_close(probe[:, :4], plain._probe_colours(plain.decoder, plain.encode_scene(source), rays, None, None, None))
     before, after = plain.render_rays(plain.encode_scene(source), rays), filled.render_rays(encoding, rays)
     assert (after.rgb - before.rgb).abs().max() > 1e-3
     for name in ("depth", "opacity", "slot_probs"):
@@ -334,3 +334,40 @@ def test_rendering_without_colour_changes_nothing_else(colour_blending, backdrop
     for name in ("depth", "opacity", "slot_probs"):
         torch.testing.assert_close(getattr(bare, name), getattr(full, name))
         torch.testing.assert_close(getattr(bare.coarse, name), getattr(full.coarse, name))
+
+
+@pytest.mark.parametrize("training", [False, True])
+def test_the_appearance_decoder_renders_the_colour_and_the_decoder_the_rest(training):
+    """With `separate_appearance`, rgb is what a model with the appearance decoder's weights as its
+    decoder renders, and depth, opacity and slot probabilities are the decoder's own; in training
+    both passes draw the same jitter and dropped rays."""
+
+    def config(separate: bool):
+        # stochastic depth draws from the global RNG, which the two passes share: off
+        base = tiny_config(slot_drop_path=0.0, colour_blending=True, backdrop_grid=3, unseen_fill=True, separate_appearance=separate)
+        return dataclasses.replace(base, decoder=dataclasses.replace(base.decoder, drop_path=0.0))
+
+    torch.manual_seed(0)
+    model = SlotLifter(config(True)).train(training)
+    for parameter in model.appearance_decoder.parameters():
+        parameter.data.normal_(0.0, 0.3)
+    state = model.state_dict()
+    plain, look = SlotLifter(config(False)).train(training), SlotLifter(config(False)).train(training)
+    plain.load_state_dict({name: tensor for name, tensor in state.items() if not name.startswith("appearance_decoder.")})
+    look.load_state_dict({name: tensor for name, tensor in state.items() if not name.startswith(("decoder.", "appearance_decoder."))}
+                         | {name.removeprefix("appearance_"): tensor for name, tensor in state.items() if name.startswith("appearance_decoder.")})
+    source = random_source(batch=1, views=2)
+    rays = rays_of_view(source, view=1).slice(0, 40)
+    both, partition, appearance = (
+        network.render_rays(network.encode_scene(source), rays, lift_keep_ratio=0.5, generator=torch.Generator().manual_seed(3))
+        for network in (model, plain, look)
+    )
+    torch.testing.assert_close(both.rgb, appearance.rgb)
+    assert not torch.allclose(both.rgb, partition.rgb, atol=1e-3)
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(both, name), getattr(partition, name))
+
+
+def test_the_appearance_decoder_needs_a_single_pass_model():
+    with pytest.raises(ValueError, match="separate_appearance"):
+        tiny_config(num_fine_points=4, separate_appearance=True)

@@ -9,6 +9,7 @@ from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.training.checkpoint import (
     CheckpointError,
+    attach_appearance,
     average_weights,
     capture_rng_state,
     export_half,
@@ -144,3 +145,26 @@ def test_reconfigure_sets_options_without_parameters_and_refuses_the_others(tmp_
         reconfigure(path, tmp_path / "bad.pt", {"model": {"decoder": {"colour_blending": True}}})
     with pytest.raises(CheckpointError, match="unknown key"):
         reconfigure(path, tmp_path / "bad.pt", {"model": {"decoder": {"no_such_option": 1}}})
+
+
+def test_attach_appearance_keeps_one_partition_and_the_others_decoder(tmp_path, preset):
+    torch.manual_seed(0)
+    base = SlotLifter(preset.model)
+    tuned = SlotLifter(preset.model)
+    tuned.load_state_dict(base.state_dict())
+    with torch.no_grad():
+        tuned.decoder.log_density_scale.add_(1.0)  # a fine-tune of the decoder alone
+    partition = save_checkpoint(tmp_path / "partition.pt", tuned, preset, step=11)
+    appearance = save_checkpoint(tmp_path / "appearance.pt", base, preset, step=3)
+    model, combined, state = load_checkpoint(attach_appearance(partition, appearance, tmp_path / "both.pt", half=True))
+    assert combined.model.decoder.separate_appearance and state.step == 11 and state.optimizer is None
+    for name, tensor in tuned.state_dict().items():
+        assert torch.equal(model.state_dict()[name], tensor.half().float()), name
+    for name, tensor in base.decoder.state_dict().items():
+        assert torch.equal(model.appearance_decoder.state_dict()[name], tensor.half().float()), name
+
+    with torch.no_grad():
+        next(tuned.encoder.parameters()).add_(1.0)
+    elsewhere = save_checkpoint(tmp_path / "elsewhere.pt", tuned, preset, step=12)
+    with pytest.raises(CheckpointError, match="encoder.*differs"):
+        attach_appearance(elsewhere, appearance, tmp_path / "bad.pt")
