@@ -192,12 +192,13 @@ def attach_appearance(partition: str | Path, appearance: str | Path, destination
     Its step is the partition's. half: store float16, as `export_half`."""
     (model, preset, state), (look, look_preset, _) = load_checkpoint(partition), load_checkpoint(appearance)
     _check_same_model(Path(appearance), look_preset, preset)
+    weights = model.state_dict()
     for name, tensor in look.state_dict().items():
-        if not name.startswith("decoder.") and not torch.equal(tensor, model.state_dict()[name]):
+        if not name.startswith("decoder.") and not torch.equal(tensor, weights[name]):
             raise CheckpointError(f"{appearance}: {name} differs from {partition}'s; the appearance decoder would read slots or features it was not trained on")
     combined = with_overrides(preset, {"model": {"decoder": {"separate_appearance": True}}})
     twin = SlotLifter(combined.model)
-    twin.load_state_dict(model.state_dict() | {f"appearance_decoder.{name}": tensor for name, tensor in look.decoder.state_dict().items()})
+    twin.load_state_dict(weights | {f"appearance_decoder.{name}": tensor for name, tensor in look.decoder.state_dict().items()})
     return save_checkpoint(destination, twin, combined, step=state.step, half=half)
 
 
