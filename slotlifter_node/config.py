@@ -75,6 +75,10 @@ class TrainConfig:
     """Half-extent of the locality box, model units."""
     background_floor: float | None = None
     """Points below this height (model units) are outside the locality box too (None: no floor)."""
+    colour_loss_weight: float = 1.0
+    """Weight of the colour MSE (the paper's only loss). 0 suits a model whose colour another
+    decoder renders (`decoder.separate_appearance`): its partition then answers to depth and
+    pseudo-labels alone, not to how well it renders."""
     depth_loss_weight: float = 0.0
     """Weight of an optional depth loss where ground-truth depth exists (off in the paper)."""
     slot_guidance_weight: float = 0.0
@@ -133,7 +137,8 @@ class TrainConfig:
             self, "scene_batch", "ray_batch", "max_steps", "lr", "lr_half_life", "grad_clip", "background_box",
             "log_every", "val_every", "val_scenes", "checkpoint_every", "keep_checkpoints",
         )
-        for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "depth_loss_weight",
+        for name in ("weight_decay", "warmup_steps", "slot_noise_steps", "lift_anneal_steps", "locality_steps", "colour_loss_weight",
+                     "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
                      "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight",
                      "pseudo_label_background_weight"):

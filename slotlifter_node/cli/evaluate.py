@@ -27,6 +27,11 @@ def add_parser(subparsers) -> None:
         help="samples per ray when rendering (default: the checkpoint's own; the model card says which its numbers used)",
     )
     parser.add_argument(
+        "--no-source-colour", dest="source_colour", action="store_false",
+        help="render the source views without colour: no metric reads it, their panel rows show black for the render; "
+        "faster, most with decoder.separate_appearance",
+    )
+    parser.add_argument(
         "--resume", action="store_true",
         help="continue the report.json an interrupted evaluation left in --out (the same checkpoint, data and options)",
     )
@@ -54,6 +59,7 @@ def run(args) -> int:
         chunk_size=args.chunk_size,
         refinement=MaskRefinement() if args.refine_masks else None,
         points_per_ray=args.points_per_ray,
+        source_colour=args.source_colour,
         resume=args.resume,
     )
     report = evaluate(options, render)

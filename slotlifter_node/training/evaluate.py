@@ -157,12 +157,15 @@ def score_scene(
     chunk_size: int = 4096,
     views_per_role: int | None = None,
     refinement: MaskRefinement | None = None,
+    source_colour: bool = True,
 ) -> tuple[SceneScores, list[tuple[FullView, ViewPrediction]]]:
     """Scores of one scene and the renders they came from.
 
     views_per_role: score only the first this many source and novel views (cheap validation).
     refinement: also score the refined segmentation of the source views (refined_*) and of the
         novel views, refined through the source views (refined_nv_*).
+    source_colour: False renders the source views without colour (no score reads it; their
+        `rgb` is None).
     """
     if refinement is not None and views_per_role is not None:
         raise ValueError("score_scene: refinement carries the source views' masks into the novel views, so it needs every source view (views_per_role None)")
@@ -171,7 +174,8 @@ def score_scene(
     encoding = model.encode_scene(source.to(device))
     source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
-    source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement)) for view in source_views]
+    source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement, source_colour))
+                   for view in source_views]
     novel_part = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
     if refinement is not None:
         # the encoded views, which may be fewer than the scored ones (single-view presets)
@@ -289,6 +293,9 @@ class EvalOptions:
     points_per_ray: int | None = None
     """Render with this many samples per ray instead of the checkpoint's own (None = its own).
     A render setting like chunk_size: the same weights, sampled more densely along each ray."""
+    source_colour: bool = True
+    """Render the source views' colour, which only their panel rows show (False: faster, most with
+    `decoder.separate_appearance`, whose second decoder then renders the novel views alone)."""
     resume: bool = False
     """Continue the report.json in `out` that an interrupted evaluation of the same checkpoint,
     data, split, rig, refinement and samples per ray left (it is rewritten after every scene)."""
@@ -346,7 +353,8 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
     scores = _resumed_scores(options, report_of([]), dataset) if options.resume else []
     for index in tqdm(range(len(scores), count), desc=f"eval {options.split}", unit="scene", total=count, initial=min(len(scores), count)):
         scene_scores, rendered = score_scene(
-            model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size, refinement=options.refinement
+            model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size, refinement=options.refinement,
+            source_colour=options.source_colour,
         )
         scores.append(scene_scores)
         if options.out is not None:
@@ -394,11 +402,13 @@ def _eval_dataset(options: EvalOptions, preset, render: Callable | None) -> Scen
 
 def _scene_panel(rendered: list[tuple[FullView, ViewPrediction]], near: float, far: float) -> np.ndarray:
     """One panel row per view (source views first), stacked; with refinement a fifth column shows
-    the refined segmentation."""
-    rows = [
-        panel(view.target.rgb.numpy().reshape(view.height, view.width, 3), p.rgb, p.depth, p.segmentation, near, far)
-        for view, p in rendered
-    ]
+    the refined segmentation. A view rendered without colour shows black for its render."""
+
+    def view_row(view: FullView, p: ViewPrediction) -> np.ndarray:
+        truth = view.target.rgb.numpy().reshape(view.height, view.width, 3)
+        return panel(truth, np.zeros_like(truth) if p.rgb is None else p.rgb, p.depth, p.segmentation, near, far)
+
+    rows = [view_row(view, p) for view, p in rendered]
     if all(p.refined_probs is not None for _, p in rendered):
         rows = [np.concatenate([row, colour_labels(p.refined_segmentation)], axis=1) for row, (_, p) in zip(rows, rendered)]
     return np.concatenate(rows, axis=0)

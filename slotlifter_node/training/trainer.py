@@ -107,7 +107,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             batch = batch.to(context.device)
             with _autocast(context.device):
                 output, attention = render_step(_encoder_view(batch, model, train_cfg), schedule)
-            loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight)
+            loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight, train_cfg.colour_loss_weight)
             guidance = _sum_present(_guidance(output, attention, batch, train_cfg, step), _self_training(output, batch, train_cfg))
             if guidance is not None:
                 loss = loss + guidance
@@ -199,17 +199,19 @@ def _sum_present(*losses: Tensor | None) -> Tensor | None:
     return sum(present[1:], present[0]) if present else None
 
 
-def training_loss(output: RenderOutput, batch: Batch, depth_weight: float) -> tuple[Tensor, Tensor, Tensor | None]:
-    """(total, colour, depth) losses. Colour: MSE, coarse and fine passes averaged. Depth:
-    L1 on distance along the ray where the ground truth has a surface (robust to the large
-    errors at object silhouettes); None when its weight is 0."""
+def training_loss(
+    output: RenderOutput, batch: Batch, depth_weight: float, colour_weight: float = 1.0
+) -> tuple[Tensor, Tensor, Tensor | None]:
+    """(total, colour, depth) losses; colour and depth unweighted, as logged. Colour: MSE,
+    coarse and fine passes averaged. Depth: L1 on distance along the ray where the ground truth
+    has a surface (robust to the large errors at object silhouettes); None when its weight is 0."""
     passes = [output] if output.coarse is None else [output, output.coarse]
     colour = torch.stack([F.mse_loss(p.rgb.float(), batch.target_rgb) for p in passes]).mean()
     if depth_weight == 0:
-        return colour, colour, None
+        return colour_weight * colour, colour, None
     has_surface = torch.isfinite(batch.target_depth)
     depth = torch.stack([(p.depth.float() - batch.target_depth)[has_surface].abs().mean() for p in passes]).mean()
-    return colour + depth_weight * depth, colour, depth
+    return colour_weight * colour + depth_weight * depth, colour, depth
 
 
 def _step_losses(

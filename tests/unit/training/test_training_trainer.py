@@ -177,6 +177,9 @@ def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp
     assert written["summary"]["psnr"] == pytest.approx(report.summary.psnr)
     assert written["refinement"]["colour_sigma"] == MaskRefinement().colour_sigma
     assert (tmp_path / "eval" / "panels" / f"{scene.scene_id}.png").is_file()
+    without_source_colour = evaluate(replace(options, out=tmp_path / "eval-fast", source_colour=False))
+    assert without_source_colour.scenes == report.scenes  # no score reads the source views' colour
+    assert (tmp_path / "eval-fast" / "panels" / f"{scene.scene_id}.png").is_file()
 
 
 def test_refined_scoring_of_a_few_views_is_refused():
@@ -260,6 +263,8 @@ def test_training_loss_averages_passes_and_masks_missing_depth():
     assert colour.item() == pytest.approx(0.375) and depth.item() == pytest.approx(0.75)
     assert total.item() == pytest.approx(0.375 + 0.075)
     assert training_loss(fine, FakeBatch, depth_weight=0.0)[2] is None
+    without_colour, colour, _ = training_loss(fine, FakeBatch, depth_weight=0.1, colour_weight=0.0)
+    assert without_colour.item() == pytest.approx(0.075) and colour.item() == pytest.approx(0.375)
 
 
 @pytest.mark.slow
