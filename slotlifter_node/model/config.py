@@ -150,8 +150,7 @@ class DecoderConfig:
     mixture, so the partition that segments best and the one that renders best pull apart
     (self-training on tabletop: FG-ARI +0.04, PSNR -0.45 dB; models/slotlifter-tabletop.md,
     session 18); with two decoders each keeps its own. Both read the same slots and lifted
-    features. Not in the paper; on in the shipped tabletop file since session 25 (test FG-ARI
-    0.697 -> 0.736, PSNR the same)."""
+    features. Not in the paper."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_blocks", "num_heads", "ffn_ratio", "self_attention_width_ratio", "colour_hidden", "colour_layers", "colour_blend_hidden")
