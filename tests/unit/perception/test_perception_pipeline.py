@@ -387,7 +387,6 @@ def test_the_coarse_pass_never_spaces_its_rays_wider_than_16_across():
 
 @pytest.mark.slow
 def test_an_encoder_that_reads_depth_gets_each_cameras_measured_depth_in_model_units():
-
     from slotlifter_node.model.slotlifter import SlotLifter
 
     encoder = dataclasses.replace(PRESET.model.encoder, depth_input=True)
