@@ -12,6 +12,12 @@ quality beside the default). The baseline segments ground-truth depth. SlotLifte
 from RGB; by default (`depth_segments`) the same depth images' connected surfaces above the table
 are divided among them; "slots only" keeps one object per slot; "RGB only" never reads depth.
 Writes `benchmarks/results/perception_quality.md` (with the command that made it).
+
+    python benchmarks/perception_quality.py --screen --checkpoint CANDIDATE.pt
+
+scores only the three SlotLifter modes a new checkpoint changes most (default, slots only, RGB
+only) on the same held-out scenes, the same rows as the full run's, in about a third of the
+time: a checkpoint's screen before the full run.
 """
 
 from __future__ import annotations
@@ -88,6 +94,36 @@ def main(argv: list[str] | None = None) -> int:
     model, preset, trained, rig = set_up(args)
     config = PerceptionConfig(render_size=(args.render_size, args.render_size), chunk_size=args.chunk_size,
                               slot_prob_threshold=args.slot_prob_threshold)
+    methods, quality_only = compared_methods(model, preset, config, rig, args)
+    quality = {
+        name: score_held_out_scenes(make(), rig, args.scenes, name, depth_noise=args.depth_noise) for name, make in {**methods, **quality_only}.items()
+    }
+    live, latency = {}, {}
+    if not args.screen:
+        # warm start is judged on the live sequence, where consecutive frame sets are alike
+        methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
+        live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name, args.depth_noise) for name, make in methods.items()}
+        latency = {
+            (size, mode): measure_latency(Perception(model, preset, dataclasses.replace(config, render_size=(size, size), **settings), rig), rig, args.latency_repeats)
+            for size in args.latency_sizes
+            for mode, settings in latency_modes(args).items()
+        }
+    report = format_report(args, trained, quality, live, latency)
+    print(report)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(report)
+    return 0
+
+
+def compared_methods(model, preset, config: PerceptionConfig, rig: Rig, args) -> tuple[dict, dict]:
+    """(methods scored on the held-out scenes and the live sequence, methods scored on the held-out
+    scenes only), each name -> a function making the method. With --screen: the three modes a new
+    checkpoint changes most, on the held-out scenes only."""
+    slots_only = dataclasses.replace(config, depth_segments=False)
+    rgb_only = dataclasses.replace(config, use_measured_depth=False)
+    if args.screen:
+        return {}, {name: lambda variant=variant: Perception(model, preset, variant, rig)
+                    for name, variant in (("SlotLifter", config), (SLOTS_ONLY, slots_only), (RGB_ONLY, rgb_only))}
     # the reference: every pixel, all the model's samples, float32 (the pipeline's default before the table skip)
     reference = dataclasses.replace(config, surface_sampling=None, precision="float32")
     whole_rays = dataclasses.replace(config, surface_sampling=SurfaceSampling(background_skip=args.background_skip))
@@ -97,32 +133,16 @@ def main(argv: list[str] | None = None) -> int:
     }
     # the default's fast sampling must show it loses nothing, the slots alone what the geometry adds
     quality_only = {
-        SLOTS_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, depth_segments=False), rig),
+        SLOTS_ONLY: lambda: Perception(model, preset, slots_only, rig),
         "SlotLifter, whole rays": lambda: Perception(model, preset, whole_rays, rig),
         REFERENCE: lambda: Perception(model, preset, reference, rig),
-        RGB_ONLY: lambda: Perception(model, preset, dataclasses.replace(config, use_measured_depth=False), rig),
+        RGB_ONLY: lambda: Perception(model, preset, rgb_only, rig),
     }
     # what snapping the masks to the camera images' edges adds to each
-    for name, variant in {"SlotLifter": config, SLOTS_ONLY: dataclasses.replace(config, depth_segments=False),
-                          RGB_ONLY: dataclasses.replace(config, use_measured_depth=False)}.items():
+    for name, variant in {"SlotLifter": config, SLOTS_ONLY: slots_only, RGB_ONLY: rgb_only}.items():
         refined = dataclasses.replace(variant, mask_refinement=MaskRefinement())
         quality_only[f"{name}, refined masks"] = lambda refined=refined: Perception(model, preset, refined, rig)
-    quality = {
-        name: score_held_out_scenes(make(), rig, args.scenes, name, depth_noise=args.depth_noise) for name, make in {**methods, **quality_only}.items()
-    }
-    # warm start is judged on the live sequence, where consecutive frame sets are alike
-    methods["SlotLifter, warm start"] = lambda: Perception(model, preset, dataclasses.replace(config, warm_start=True), rig)
-    live = {name: run_live_sequence(make(), rig, args.live_frame_sets, name, args.depth_noise) for name, make in methods.items()}
-    latency = {
-        (size, mode): measure_latency(Perception(model, preset, dataclasses.replace(config, render_size=(size, size), **settings), rig), rig, args.latency_repeats)
-        for size in args.latency_sizes
-        for mode, settings in latency_modes(args).items()
-    }
-    report = format_report(args, trained, quality, live, latency)
-    print(report)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(report)
-    return 0
+    return methods, quality_only
 
 
 REFERENCE = "SlotLifter, one pass, float32"
@@ -160,8 +180,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="a pixel's slot probability a cloud point needs (default: PerceptionConfig's)")
     parser.add_argument("--depth-noise", type=float, default=0.0,
                         help="Gaussian noise on every input depth image, metres of sigma at 1 m (sigma = this x z^2); 0 = exact simulated depth")
-    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "perception_quality.md")
+    parser.add_argument("--screen", action="store_true",
+                        help="quality only, for comparing checkpoints: the default, slots-only and RGB-only rows, no baseline, live sequence or latency")
+    parser.add_argument("--out", type=Path, help="report file (default: benchmarks/results/perception_quality.md; runs/perception_screen.md with --screen)")
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = ROOT / "runs" / "perception_screen.md" if args.screen else ROOT / "benchmarks" / "results" / "perception_quality.md"
     args.command = " ".join(["python benchmarks/perception_quality.py", *(sys.argv[1:] if argv is None else argv)])
     return args
 
@@ -425,12 +449,19 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
     lines.append("| --- " * (1 + len(per_camera_iou(next(iter(quality.values()))))) + "|")
     for name, scores in quality.items():
         lines.append(f"| {name} | " + " | ".join(f"{v:.3f}" for v in per_camera_iou(scores).values()) + " |")
-    lines += ["", f"Id switches over a {args.live_frame_sets}-frame-set live-rig sequence (pick, move, add):", ""]
-    lines += ["| method | id switches | overlap F | F@2cm |", "| --- | --- | --- | --- |"]
-    for name, score in live.items():
-        summary = summarise(list(score.scenes))
-        lines.append(f"| {name} | {score.id_switches} | {summary[7]} | {summary[2]} |")
-    lines += ["", f"SlotLifter latency per 4-camera frame set (median of {args.latency_repeats}, {torch.get_num_threads()} threads), seconds:", ""]
+    if live:
+        lines += ["", f"Id switches over a {args.live_frame_sets}-frame-set live-rig sequence (pick, move, add):", ""]
+        lines += ["| method | id switches | overlap F | F@2cm |", "| --- | --- | --- | --- |"]
+        for name, score in live.items():
+            summary = summarise(list(score.scenes))
+            lines.append(f"| {name} | {score.id_switches} | {summary[7]} | {summary[2]} |")
+    if latency:
+        lines += latency_table(args, latency)
+    return "\n".join(lines) + "\n"
+
+
+def latency_table(args, latency) -> list[str]:
+    lines = ["", f"SlotLifter latency per 4-camera frame set (median of {args.latency_repeats}, {torch.get_num_threads()} threads), seconds:", ""]
     lines += [f"Precision: the network's float type (bfloat16 = autocast; this CPU {'has' if native_bfloat16(torch.device('cpu')) else 'has NO'} native bf16).",
               "Labels: share of pixels labelled as the one-pass float32 render of the same size labels them (ids matched one to one).", ""]
     lines += ["| render size | sampling | encode | render | postprocess | total | labels as one pass |", "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -438,7 +469,7 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         reference = latency[(size, "one pass, float32")][1]
         cells = f"{stages['encode']:.3f} | {stages['render']:.3f} | {stages['postprocess']:.3f} | {sum(stages.values()):.3f}"
         lines.append(f"| {size}x{size} | {mode} | {cells} | {label_agreement(labels, reference):.3f} |")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 if __name__ == "__main__":
