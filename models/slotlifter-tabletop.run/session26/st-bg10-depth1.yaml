@@ -1,0 +1,26 @@
+# Session 26: st-bg10.yaml with the depth loss 10x (0.1 -> 1.0), to hold the object surfaces
+# where they were (stage 7 moved them: source object depth error 0.065 -> 0.091).
+model:
+  decoder:
+    lifted_colour: true
+    colour_blending: true
+    backdrop_grid: 8
+    unseen_fill: true
+train:
+  lr: 1.0e-4
+  warmup_steps: 100
+  lr_half_life: 3000
+  max_steps: 1000
+  val_every: 250
+  val_scenes: 6
+  checkpoint_every: 250
+  keep_checkpoints: 6
+  slot_noise_steps: 1
+  lift_anneal_steps: 1
+  slot_guidance_weight: 0.0
+  slot_guidance_render_weight: 0.0
+  pseudo_label_weight: 1.0
+  pseudo_label_background_weight: 1.0
+  depth_loss_weight: 1.0
+  pseudo_labelled_only: true
+  trainable: [decoder.blocks, decoder.final_norm, decoder.to_query, decoder.to_key, decoder.log_density_scale]
