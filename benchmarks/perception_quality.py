@@ -443,6 +443,8 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         "clouds come from the model's rendered depth. SlotLifter renders with the table skip and 8 fine points per ray by",
         "default; \"whole rays\" spends all the model's samples on every ray the skip leaves. The \"refined masks\" rows snap",
         "each camera's native-resolution labels to its image's colour edges (`mask_refinement`, off by default).",
+        *(["**Screen** (`--screen`): the default, slots-only and RGB-only rows alone; no baseline, live sequence or latency."]
+          if args.screen else []),
         "",
         *quality_table(quality),
     ]
