@@ -26,6 +26,7 @@ from lion_pytorch import Lion
 from tqdm import tqdm
 
 from slotlifter_node.cli.model_info import synthetic_rays, synthetic_source
+from slotlifter_node.cpu_runtime import OPT_OUT_VARIABLE, configure_cpu_runtime
 from slotlifter_node.geometry.rays import camera_grid_rays
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats_given = "--repeats" in (argv if argv is not None else sys.argv[1:])
 
-    torch.set_flush_denormal(True)
+    keeps_memory = configure_cpu_runtime()
     devices = [torch.device("cpu")] + ([torch.device("cuda")] if torch.cuda.is_available() else [])
     rows = []
     jobs = [(name, device) for name in args.presets for device in devices]
@@ -114,14 +115,14 @@ def main(argv: list[str] | None = None) -> int:
         render = time_full_view(preset, device, repeats, args.chunk, warm_up=not heavy)
         rows.append((name, device, preset, repeats, not heavy, train, render))
 
-    table = _markdown(rows, args, argv)
+    table = _markdown(rows, args, argv, keeps_memory)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(table)
     print(table)
     return 0
 
 
-def _markdown(rows, args, argv) -> str:
+def _markdown(rows, args, argv, keeps_memory: bool) -> str:
     command = "python benchmarks/bench_model.py " + " ".join(argv if argv is not None else sys.argv[1:])
     cpu = platform.processor() or platform.machine()
     lines = [
@@ -130,6 +131,7 @@ def _markdown(rows, args, argv) -> str:
         f"Command: `{command.strip()}`  ",
         f"torch {torch.__version__}, {torch.get_num_threads()} CPU threads ({cpu}, {os.cpu_count()} cores)"
         + (f", CUDA {torch.cuda.get_device_name(0)}" if torch.cuda.is_available() else ""),
+        f"  \nglibc keeps freed memory (`slotlifter_node.cpu_runtime`; {OPT_OUT_VARIABLE}=0 turns it off): {'yes' if keeps_memory else 'no'}"
         f"  \nLoad average at the end (other jobs share this machine): {', '.join(f'{x:.1f}' for x in os.getloadavg())}",
         "",
         "| preset | device | train step: scenes x rays x points | train step median (s) | full view HxW, 4 source views, chunk | full view median (s) | repeats (warm-up) |",

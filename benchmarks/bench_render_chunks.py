@@ -21,6 +21,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from perception_quality import ROOT, held_out_frame_set, load_model  # noqa: E402
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime  # noqa: E402
 from slotlifter_node.geometry.rig import load_rig  # noqa: E402
 from slotlifter_node.perception import Perception, PerceptionConfig  # noqa: E402
 
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "bench_render_chunks.md")
     args = parser.parse_args(argv)
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     model, preset, _ = load_model(args.checkpoint)
     rig = load_rig(args.rig).resized(128, 128)
     frame_set, _ = held_out_frame_set(0, rig)

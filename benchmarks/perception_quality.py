@@ -39,6 +39,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 from tqdm import tqdm
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.frames import CameraFrame, FrameSet, SceneObjects
 from slotlifter_node.geometry.rig import Rig, load_rig
 from slotlifter_node.model.presets import PRESETS
@@ -193,7 +194,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def set_up(args) -> tuple[SlotLifter, object, bool, Rig]:
     """Deterministic CPU settings, the model (and whether it is trained) and the rig at args.size."""
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     o3d.utility.random.seed(0)
     model, preset, trained = load_model(args.checkpoint)
     return model, preset, trained, load_rig(args.rig).resized(args.size, args.size)

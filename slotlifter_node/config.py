@@ -103,6 +103,12 @@ class TrainConfig:
     """Weight of the rays labelled background in that loss, relative to object rays; the matching
     still reads every labelled ray. Below 1 the loss goes where FG-ARI scores; at 0 the object
     slots take the table (session 18 of the model card: 0.3 gave val FG-ARI +0.04, ARI -0.04)."""
+    pseudo_label_object_balance: float = 0.0
+    """Exponent that shifts that loss's weight from large objects' rays to small ones'
+    (`training.pseudo_labels.object_balance_weights`; 0 = every object ray weighs the same, 1 =
+    every object of a scene weighs the same in all). Session 27 of the model card: 0.5 and 1.0
+    moved neither val FG-ARI nor the node's default mode, and the renders merged small objects as
+    often as without."""
     pseudo_labelled_only: bool = False
     """Train on the scenes the pseudo-label folder labels only (else on all, labelled or not)."""
     depth_input_dropout: float = 0.0
@@ -141,7 +147,7 @@ class TrainConfig:
                      "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
                      "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight",
-                     "pseudo_label_background_weight"):
+                     "pseudo_label_background_weight", "pseudo_label_object_balance"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction"):

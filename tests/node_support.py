@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.frames import FrameSet, SceneObjects
 from slotlifter_node.geometry.rig import Rig, load_rig
 from slotlifter_node.node.params import NodeParams
@@ -56,7 +57,7 @@ def tiny_pipeline(rig: Rig):
 
     from slotlifter_node.perception.pipeline import Perception, PerceptionConfig
 
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     torch.set_num_threads(1)
     model, preset = tiny_model()
     return Perception(model, preset, PerceptionConfig(render_size=(RENDER_SIZE, RENDER_SIZE)), rig)

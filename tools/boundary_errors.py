@@ -19,9 +19,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import torch
 from scipy.optimize import linear_sum_assignment
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
@@ -85,7 +85,7 @@ def main() -> None:
     parser.add_argument("--split", default="val")
     parser.add_argument("--scenes", type=int, default=10)
     args = parser.parse_args()
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     model, preset, _ = load_checkpoint(args.checkpoint)
     model.eval()
     dataset = SceneRayDataset(open_scenes(args.data, args.split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)

@@ -31,6 +31,7 @@ import torch
 import torch.nn.functional as F
 from sklearn.metrics import adjusted_rand_score
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import make_collate
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
@@ -177,7 +178,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=600, help="encoder-depth: training steps per run (default: %(default)s)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="encoder-depth: one run per seed and input (default: 0 1)")
     args = parser.parse_args()
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     if args.probe == "slot-cost":
         probe_slot_cost(args.data, args.scenes or 25)
     elif args.probe == "encoder-depth":

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 import torch
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.format import (
     SceneMeta,
     ViewImages,
@@ -100,7 +101,7 @@ class ModelRenderer:
         from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
         from slotlifter_node.training.checkpoint import load_checkpoint
 
-        torch.set_flush_denormal(True)
+        configure_cpu_runtime()
         self.model, preset, _ = load_checkpoint(checkpoint, map_location="cpu")
         self.model.eval()
         self.dataset = SceneRayDataset(open_scenes(data, split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)

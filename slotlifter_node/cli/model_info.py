@@ -46,12 +46,12 @@ def add_parser(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import torch
     from tqdm import tqdm
 
+    from slotlifter_node.cpu_runtime import configure_cpu_runtime
     from slotlifter_node.model.presets import PRESETS, PresetError
 
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     if not args.all and args.preset not in PRESETS:
         raise SystemExit(f"model-info: unknown preset {args.preset!r}; known: {', '.join(PRESETS)}")
     if args.chunk <= 0:

@@ -10,6 +10,7 @@ import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.geometry.rig import Rig, RigFileError, load_rig
 from slotlifter_node.node.params import NodeParams
 
@@ -50,7 +51,7 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
         raise NodeSetupError(f"parameter 'checkpoint': {checkpoint} does not exist (train one with `slotlifter train`, "
                              "or point 'checkpoint' / --checkpoint at a .pt file)")
     if params.device == "cpu":
-        torch.set_flush_denormal(True)  # denormals make CPU inference several times slower
+        configure_cpu_runtime()
     if params.inference_threads:
         torch.set_num_threads(params.inference_threads)
     try:

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from slotlifter_node.config import Preset
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.frames import FrameSet, ObjectResult, SceneObjects
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.geometry.scene_box import SceneBox
@@ -179,7 +180,7 @@ class Perception:
     def process(self, frame_set: FrameSet) -> SceneObjects:
         """Decode one frame set; raises `PerceptionInputError` (and changes no state) on bad input."""
         if self._device.type == "cpu":
-            torch.set_flush_denormal(True)
+            configure_cpu_runtime()
         start = time.perf_counter()
         self._validate(frame_set)
         views = [prepare_view(name, frame, *self.preset.data.image_size) for name, frame in frame_set.frames.items()]

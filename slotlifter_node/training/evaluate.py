@@ -21,6 +21,7 @@ import torch
 from torch import Tensor
 from tqdm import tqdm
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, SceneSource, open_scenes
 from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
 from slotlifter_node.geometry.camera import Camera
@@ -328,7 +329,7 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
     """
     device = torch.device(options.device)
     if device.type == "cpu":
-        torch.set_flush_denormal(True)
+        configure_cpu_runtime()
     model, preset, state = load_checkpoint(options.checkpoint, map_location=device)
     model.eval()
     if options.points_per_ray is not None:

@@ -21,6 +21,7 @@ from scipy.optimize import linear_sum_assignment
 from torch import Tensor
 from tqdm import tqdm
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
 from slotlifter_node.data.pseudo_label_files import (
     NO_LABEL,
@@ -46,7 +47,7 @@ def make_pseudo_labels(
     can add the other role. Returns the number of scenes whose file was written now.
     refinement: None = `MaskRefinement()`'s defaults."""
     refinement = refinement or MaskRefinement()
-    torch.set_flush_denormal(True)
+    configure_cpu_runtime()
     model, preset, state = load_checkpoint(checkpoint, map_location="cpu")
     model.eval()
     dataset = SceneRayDataset(open_scenes(data, split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
@@ -72,14 +73,17 @@ def make_pseudo_labels(
     return done
 
 
-def pseudo_label_loss(slot_probs: Tensor, labels: Tensor, background_weight: float = 1.0) -> Tensor | None:
+def pseudo_label_loss(
+    slot_probs: Tensor, labels: Tensor, background_weight: float = 1.0, object_balance: float = 0.0
+) -> Tensor | None:
     """Cross-entropy of the rendered slot probabilities against pseudo-labels, after matching
     each scene's label ids to its slots (Hungarian, on the rays' summed log-probabilities).
 
     Why the matching: labels were made by another forward pass (other weights, maybe other slot
     noise), so label id k need not be slot k now; matching makes the loss blind to a relabelling.
     slot_probs [B, R, K]; labels [B, R] int64 slot ids (0 the background), NO_LABEL where none;
-    background_weight: the weight of rays labelled 0 against 1 for object rays. Returns the
+    background_weight: the weight of rays labelled 0 against 1 for object rays; object_balance:
+    the exponent of `object_balance_weights` (0: every object ray weighs the same). Returns the
     weighted mean over labelled rays, None when no ray has weight.
     """
     log_probs = torch.log(slot_probs.float().clamp(min=_EPS))
@@ -87,11 +91,34 @@ def pseudo_label_loss(slot_probs: Tensor, labels: Tensor, background_weight: flo
     for scene in range(labels.shape[0]):
         targets[scene] = _matched_targets(log_probs[scene].detach(), labels[scene])
     labelled = targets != NO_LABEL
-    weights = torch.where(labels[labelled] == 0, background_weight, 1.0)
+    weights = torch.where(labels == 0, background_weight, 1.0)
+    if object_balance > 0:
+        weights = weights * object_balance_weights(labels, object_balance)
+    weights = weights[labelled]
     if weights.sum() == 0:
         return None
     nll = -log_probs[labelled].gather(-1, targets[labelled][:, None])[:, 0]
     return (weights * nll).sum() / weights.sum()
+
+
+def object_balance_weights(labels: Tensor, exponent: float) -> Tensor:
+    """[B, R] labels -> [B, R] weights: an object ray's weight goes as its label's ray count in
+    the scene to the power -exponent, scaled so that the scene's object rays keep a mean of 1;
+    1 for other rays.
+
+    Why: a scene's rays fall on objects in proportion to their size, so a small object next to a
+    large one adds little to the loss; a model self-trained with every ray alike merged more
+    small objects into their neighbours than the model it learnt from (model card, session 27).
+    Exponent 1 gives every object the same total weight in the scene."""
+    weights = torch.ones(labels.shape, dtype=torch.float32, device=labels.device)
+    for scene in range(labels.shape[0]):
+        objects = labels[scene] > 0
+        if not objects.any():
+            continue
+        _, label_of_ray, counts = labels[scene][objects].unique(return_inverse=True, return_counts=True)
+        raw = counts.float().pow(-exponent)[label_of_ray]
+        weights[scene, objects] = raw * (raw.numel() / raw.sum())
+    return weights
 
 
 def _matched_targets(log_probs: Tensor, labels: Tensor) -> Tensor:

@@ -23,6 +23,7 @@ from torch import Tensor, nn
 from torch.nn.parallel import DistributedDataParallel
 
 from slotlifter_node.config import Preset, TrainConfig
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import (
     Batch,
     SceneRayDataset,
@@ -86,7 +87,7 @@ def train(options: TrainOptions) -> int:
     """Run (or resume) training; returns the number of steps done when it stopped."""
     context = init_distributed(options.device)
     if context.device.type == "cpu":
-        torch.set_flush_denormal(True)
+        configure_cpu_runtime()
     try:
         return _train(options, context)
     finally:
@@ -190,7 +191,9 @@ def _self_training(output: RenderOutput, batch: Batch, train: TrainConfig) -> Te
     """The weighted pseudo-label loss of this step, None while it is off or no ray is labelled."""
     if train.pseudo_label_weight == 0:
         return None
-    loss = pseudo_label_loss(output.slot_probs, batch.target_pseudo_label, train.pseudo_label_background_weight)
+    loss = pseudo_label_loss(
+        output.slot_probs, batch.target_pseudo_label, train.pseudo_label_background_weight, train.pseudo_label_object_balance
+    )
     return None if loss is None else train.pseudo_label_weight * loss
 
 

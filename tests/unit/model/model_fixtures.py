@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.geometry.camera import look_at
 from slotlifter_node.geometry.rays import camera_grid_rays
 from slotlifter_node.model.config import (
@@ -17,7 +18,7 @@ from slotlifter_node.model.config import (
 )
 from slotlifter_node.types import Rays, SourceViews
 
-torch.set_flush_denormal(True)
+configure_cpu_runtime()
 
 
 def tiny_config(num_fine_points: int = 0, view_aggregation: str = "mean_var", slot_drop_path: float = 0.2,

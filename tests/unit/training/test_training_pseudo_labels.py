@@ -20,7 +20,7 @@ from slotlifter_node.data.pseudo_label_files import (
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.training.checkpoint import save_checkpoint
-from slotlifter_node.training.pseudo_labels import make_pseudo_labels, pseudo_label_loss
+from slotlifter_node.training.pseudo_labels import make_pseudo_labels, object_balance_weights, pseudo_label_loss
 from slotlifter_node.training.trainer import (
     TrainOptions,
     latest_checkpoint,
@@ -49,6 +49,27 @@ def test_background_rays_count_by_their_weight_and_the_matching_still_reads_them
     weighted = -(0.5 * math.log(0.7) + math.log(0.8)) / 1.5
     assert pseudo_label_loss(probs, labels, background_weight=0.5).item() == pytest.approx(weighted, rel=1e-5)
     assert pseudo_label_loss(probs, torch.tensor([[0, NO_LABEL]]), background_weight=0.0) is None
+
+
+def test_object_balance_gives_each_object_of_a_scene_the_same_total_weight_at_exponent_one():
+    # scene 0: one ray of object 3, nine of object 1, one background ray, one unlabelled ray
+    labels = torch.tensor([[3] + [1] * 9 + [0, NO_LABEL], [0] * 12])
+    weights = object_balance_weights(labels, 1.0)
+    assert weights[0, 0].item() == pytest.approx(5.0) and weights[0, 1:10].sum().item() == pytest.approx(5.0)
+    assert weights[0, :10].mean().item() == pytest.approx(1.0)  # object rays keep their mean weight
+    assert weights[0, 10:].tolist() == [1.0, 1.0] and weights[1].eq(1.0).all()  # scene 1 has no object
+    half = object_balance_weights(labels, 0.5)
+    assert 1.0 < half[0, 0].item() < weights[0, 0].item()
+
+
+def test_balanced_loss_weighs_the_small_object_up():
+    # the small object's one ray is rendered in the large object's slot (merged), the large
+    # object's nine rays well; the matching gives the small object another slot (0.1 either way)
+    probs = torch.tensor([[[0.1, 0.8, 0.1]] + [[0.05, 0.9, 0.05]] * 9])
+    labels = torch.tensor([[2] + [1] * 9])
+    plain, balanced = pseudo_label_loss(probs, labels), pseudo_label_loss(probs, labels, object_balance=1.0)
+    assert plain.item() == pytest.approx(-(math.log(0.1) + 9 * math.log(0.9)) / 10, rel=1e-5)
+    assert balanced.item() == pytest.approx(-(math.log(0.1) + math.log(0.9)) / 2, rel=1e-5)
 
 
 def test_loss_is_blind_to_which_ids_the_labels_use():
