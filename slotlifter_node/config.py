@@ -107,8 +107,8 @@ class TrainConfig:
     """Exponent that shifts that loss's weight from large objects' rays to small ones'
     (`training.pseudo_labels.object_balance_weights`; 0 = every object ray weighs the same, 1 =
     every object of a scene weighs the same in all). Session 27 of the model card: 0.5 and 1.0
-    moved neither val FG-ARI nor the node's default mode, and the renders merged small objects as
-    often as without."""
+    moved neither val FG-ARI nor the node's default mode, and the renders merged small objects at
+    least as often as without."""
     pseudo_labelled_only: bool = False
     """Train on the scenes the pseudo-label folder labels only (else on all, labelled or not)."""
     depth_input_dropout: float = 0.0
