@@ -7,9 +7,9 @@ Two things, each measured on this project's 2-core machine:
 - glibc's allocator keeps the memory a tensor frees. A chunk of rendered rays allocates and frees
   intermediates of tens to hundreds of MB; glibc serves each allocation over its mmap threshold
   (32 MB at most when left to itself) with fresh pages and hands them back to the kernel on free,
-  so every chunk faults its memory in again. Rendering one 64x64 view at 64 samples a ray took
-  2.8 million page faults and 45 % of its time in the kernel, about twice as long as with the
-  memory kept (`benchmarks/bench_allocator.py`; worse with two such processes side by side).
+  so every chunk faults its memory in again. Rendering four 64x64 views at 64 samples a ray took
+  10.7 million page faults and about twice as long as with the memory kept
+  (`benchmarks/bench_allocator.py`; worse with two such processes side by side).
   Raising the mmap and trim thresholds keeps freed memory in the heap for the next chunk. The
   price: a process holds on to its peak memory until it exits, which every long job here
   reaches again at the next chunk or step.
