@@ -99,6 +99,11 @@ class TrainConfig:
     """Weight of the cross-entropy of rendered slots against pseudo-labels (`training.pseudo_labels`:
     a model's own segmentation of the training views, refined with their images; self-training,
     label free; needs `slotlifter train --pseudo-labels DIR`; off in the paper)."""
+    pseudo_label_attention_weight: float = 0.0
+    """Weight of the same cross-entropy on slot attention's last-iteration weights over the source
+    views' tokens, each labelled by its centre pixel: it trains the binding of objects to slots
+    itself, which the rendered loss reaches only through the decoder (only where the source
+    views are labelled; its own label-to-slot matching)."""
     pseudo_label_background_weight: float = 1.0
     """Weight of the rays labelled background in that loss, relative to object rays; the matching
     still reads every labelled ray. Below 1 the loss goes where FG-ARI scores; at 0 the object
@@ -147,7 +152,7 @@ class TrainConfig:
                      "depth_loss_weight",
                      "slot_guidance_weight", "slot_guidance_position_weight", "slot_guidance_render_weight",
                      "slot_guidance_distill_weight", "slot_guidance_slot_cost", "slot_guidance_steps", "pseudo_label_weight",
-                     "pseudo_label_background_weight", "pseudo_label_object_balance"):
+                     "pseudo_label_attention_weight", "pseudo_label_background_weight", "pseudo_label_object_balance"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction"):

@@ -152,9 +152,13 @@ class TargetRays:
 
 @dataclass(frozen=True)
 class TrainingSample:
+    """source_pseudo_label: [V, H, W] int64 pseudo-label of each source view at the target size,
+    NO_LABEL where its camera has none (self-training of slot attention)."""
+
     scene_id: str
     source: SourceImages
     target: TargetRays
+    source_pseudo_label: Tensor
 
 
 @dataclass(frozen=True)
@@ -165,6 +169,8 @@ class Batch:
     rays: [B, R] target rays.
     target_rgb: [B, R, 3]; target_depth: [B, R] (NaN = no surface); target_instance: [B, R];
     target_pseudo_label: [B, R] (NO_LABEL where none).
+    source_pseudo_label: [B, V_max, H, W] the source views' pseudo-labels at the target size
+    (NO_LABEL where none and in padded views).
     The source views' depth is `source.depth` (NaN = no surface or padded view).
     """
 
@@ -175,6 +181,7 @@ class Batch:
     target_depth: Tensor
     target_instance: Tensor
     target_pseudo_label: Tensor
+    source_pseudo_label: Tensor
 
     def to(self, device: torch.device | str) -> "Batch":
         return Batch(
@@ -185,6 +192,7 @@ class Batch:
             self.target_depth.to(device),
             self.target_instance.to(device),
             self.target_pseudo_label.to(device),
+            self.source_pseudo_label.to(device),
         )
 
 
@@ -257,7 +265,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         index, draw = key if isinstance(key, tuple) else (key, key)
         meta = self.scenes.meta(index)
         rng = np.random.default_rng([self.seed, draw])
-        views = [self._view(index, camera) for camera, role in zip(meta.cameras, meta.roles) if role in self.target_roles]
+        views = [self.resized_view(index, camera) for camera, role in zip(meta.cameras, meta.roles) if role in self.target_roles]
         if not views:
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with a role in {self.target_roles}")
         pixels_per_view = self.height * self.width
@@ -268,7 +276,10 @@ class SceneRayDataset(torch.utils.data.Dataset):
             for v, (camera, images) in enumerate(views)
         ]
         target = TargetRays(*(torch.cat(tensors) for tensors in zip(*(_fields(part) for part in parts))))
-        return TrainingSample(meta.scene_id, self._source(index, meta), target)
+        source_cameras = meta.source_cameras[: self.max_source_views]
+        no_label = np.full((self.height, self.width), NO_LABEL)
+        source_labels = np.stack([labels.get(camera.name, no_label).astype(np.int64) for camera in source_cameras])
+        return TrainingSample(meta.scene_id, self._source(index, meta), target, torch.from_numpy(source_labels))
 
     def _labels(self, scene_id: str) -> dict[str, np.ndarray]:
         """{camera name: (H, W) pseudo-label} of a scene; {} without a pseudo-label folder."""
@@ -308,7 +319,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         labels = self._labels(meta.scene_id)
         views = []
         for camera, role in zip(meta.cameras, meta.roles):
-            resized, images = self._view(index, camera)
+            resized, images = self.resized_view(index, camera)
             all_pixels = np.arange(self.height * self.width)
             target = _target_rays(resized, images, all_pixels, meta, labels.get(camera.name))
             views.append(FullView(camera.name, role, self.height, self.width, target))
@@ -320,7 +331,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with role 'source'")
         images, intrinsics, poses, depths = [], [], [], []
         for camera in cameras:
-            resized, view = self._view(index, camera, self.source_size)
+            resized, view = self.resized_view(index, camera, self.source_size)
             rgb = cv2.undistort(view.rgb, resized.K, resized.dist) if resized.has_distortion else view.rgb
             images.append(torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 255.0)
             intrinsics.append(torch.from_numpy(resized.K).float())
@@ -329,7 +340,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         names = tuple(c.name for c in cameras)
         return SourceImages(names, torch.stack(images), torch.stack(intrinsics), torch.stack(poses), torch.stack(depths))
 
-    def _view(self, index: int, camera: Camera, size_hw: tuple[int, int] | None = None) -> tuple[Camera, ViewImages]:
+    def resized_view(self, index: int, camera: Camera, size_hw: tuple[int, int] | None = None) -> tuple[Camera, ViewImages]:
         """The camera and its images at (H, W) `size_hw` (default: the target size)."""
         height, width = size_hw or (self.height, self.width)
         view = self.scenes.view(index, camera)
@@ -392,15 +403,15 @@ def collate_sources(sources: Sequence[SourceImages]) -> SourceViews:
             raise ValueError(f"collate: source images of {tuple(source.images.shape[-2:])} and {(height, width)} in one batch")
         v = source.images.shape[0]
         images[b, :v], intrinsics[b, :v], cam_to_world[b, :v], view_mask[b, :v] = source.images, source.intrinsics, source.cam_to_world, True
-    return SourceViews(images, intrinsics, cam_to_world, view_mask, _padded_depth(sources, num_views))
+    return SourceViews(images, intrinsics, cam_to_world, view_mask, _padded_views([source.depth for source in sources], num_views, float("nan")))
 
 
-def _padded_depth(sources: Sequence[SourceImages], num_views: int) -> Tensor:
-    """[B, V_max, H, W] source depths, NaN in padded views."""
-    depth = torch.full((len(sources), num_views) + tuple(sources[0].depth.shape[-2:]), float("nan"))
-    for b, source in enumerate(sources):
-        depth[b, : source.depth.shape[0]] = source.depth
-    return depth
+def _padded_views(per_scene: Sequence[Tensor], num_views: int, fill: float | int) -> Tensor:
+    """[V, H, W] per scene -> [B, num_views, H, W], `fill` in padded views."""
+    padded = torch.full((len(per_scene), num_views) + tuple(per_scene[0].shape[-2:]), fill, dtype=per_scene[0].dtype)
+    for b, views in enumerate(per_scene):
+        padded[b, : views.shape[0]] = views
+    return padded
 
 
 def make_collate(near: float, far: float):
@@ -416,6 +427,9 @@ def make_collate(near: float, far: float):
             target_depth=torch.stack([t.depth for t in targets]),
             target_instance=torch.stack([t.instance for t in targets]),
             target_pseudo_label=torch.stack([t.pseudo_label for t in targets]),
+            source_pseudo_label=_padded_views(
+                [s.source_pseudo_label for s in samples], max(s.source_pseudo_label.shape[0] for s in samples), NO_LABEL
+            ),
         )
 
     return collate

@@ -1,7 +1,9 @@
 """The files of a pseudo-label folder (made by `training.pseudo_labels`, read by the datasets).
 
-DIR/<scene_id>.npz: for each labelled camera of the scene, an (H, W) uint8 array of slot indices
-(0 = the background slot) at the data set's target size. DIR/pseudo_labels.yaml: what made them.
+DIR/<scene_id>.npz: for each labelled camera of the scene, an (H, W) uint8 array of segment ids
+at the data set's target size, the same id for the same segment in every camera of the scene
+(0 = background: a model's background slot, or the table for RGB-D labels; the loss matches the
+other ids to slots). DIR/pseudo_labels.yaml: what made them.
 """
 
 from __future__ import annotations

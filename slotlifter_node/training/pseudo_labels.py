@@ -5,7 +5,9 @@ Why: `mask_refinement` lifts a 2D segmentation's FG-ARI by about 0.1-0.15 (model
 clouds gain nothing. Self-training moves that gain into the model: render a trained model's slot
 probabilities for the views of training scenes, refine them with each view's own image,
 and train the decoder to render those labels (`pseudo_label_loss`). No ground truth is used:
-only the model and the RGB images a rig records.
+only the model and the RGB images a rig records. `make_rgbd_pseudo_labels` labels without a
+model, from each scene's depth and colour (`training.rgbd_labels`); `token_pseudo_labels` gives
+slot attention's tokens their labels, for the same loss on its weights.
 
 The folder's files: `data.pseudo_label_files`.
 """
@@ -29,9 +31,11 @@ from slotlifter_node.data.pseudo_label_files import (
     read_scene_labels,
     write_scene_labels,
 )
+from slotlifter_node.model.presets import load_preset
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.training.evaluate import render_view
+from slotlifter_node.training.rgbd_labels import RgbdSegmentation, segment_rgbd
 
 _EPS = 1e-6
 
@@ -43,32 +47,63 @@ def make_pseudo_labels(
 ) -> int:
     """Label the views of the given camera roles (source, novel: a training scene's novel views
     have images too) of scenes [start, stop) of `split` with `checkpoint`'s refined segmentation.
-    Cameras a scene's file already labels are skipped, so a stopped job resumes and a later run
-    can add the other role. Returns the number of scenes whose file was written now.
+    Returns the number of scenes whose file was written now (`label_scenes`).
     refinement: None = `MaskRefinement()`'s defaults."""
     refinement = refinement or MaskRefinement()
     configure_cpu_runtime()
     model, preset, state = load_checkpoint(checkpoint, map_location="cpu")
     model.eval()
     dataset = SceneRayDataset(open_scenes(data, split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     info = {"checkpoint": str(checkpoint), "step": state.step, "data": str(data), "split": split, "refinement": asdict(refinement)}
+
+    def label_scene(index: int, cameras: set[str]) -> dict[str, np.ndarray]:
+        scene = dataset.full_scene(index)
+        encoding = model.encode_scene(scene.source.batched())
+        return {
+            view.name: render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement, with_colour=False)
+            .refined_segmentation.astype(np.uint8)
+            for view in scene.views
+            if view.name in cameras
+        }
+
+    return label_scenes(dataset, Path(out), info, range(start, len(dataset) if stop is None else min(stop, len(dataset))), roles, label_scene)
+
+
+def make_rgbd_pseudo_labels(
+    preset: str, data: Path, out: Path, *, split: str = "train", start: int = 0, stop: int | None = None,
+    roles: tuple[str, ...] = ("source",), segmentation: RgbdSegmentation | None = None,
+) -> int:
+    """Label the views of the given roles of scenes [start, stop) by `rgbd_labels.segment_rgbd`
+    of all the scene's cameras, at `preset`'s target size. Returns the scenes written now."""
+    segmentation = segmentation or RgbdSegmentation()
+    data_config = load_preset(preset).data
+    dataset = SceneRayDataset(open_scenes(data, split, num_source_views=data_config.num_source_views), data_config, ray_batch=1)
+    info = {"rgbd": asdict(segmentation), "preset": preset, "data": str(data), "split": split}
+
+    def label_scene(index: int, cameras: set[str]) -> dict[str, np.ndarray]:
+        views = [dataset.resized_view(index, camera) for camera in dataset.scenes.meta(index).cameras]
+        labels = segment_rgbd([camera for camera, _ in views], [v.rgb for _, v in views], [v.depth for _, v in views], segmentation)
+        return {camera.name: label for (camera, _), label in zip(views, labels) if camera.name in cameras}
+
+    return label_scenes(dataset, Path(out), info, range(start, len(dataset) if stop is None else min(stop, len(dataset))), roles, label_scene)
+
+
+def label_scenes(dataset: SceneRayDataset, out: Path, info: dict, indices: range, roles: tuple[str, ...], label_scene) -> int:
+    """Write label_scene(index, camera names) -> {camera: (H, W) uint8} for the cameras of the
+    given roles of each scene that `out` does not label yet, so a stopped job resumes and a later
+    run can add the other role; `info` must match the folder's (`check_or_write_info`).
+    Returns the number of scenes whose file was written now."""
+    out.mkdir(parents=True, exist_ok=True)
     check_or_write_info(out, info)
     done = 0
-    indices = range(start, len(dataset) if stop is None else min(stop, len(dataset)))
     for index in tqdm(indices, desc="pseudo-labels", unit="scene"):
         meta = dataset.scenes.meta(index)
         labels = read_scene_labels(out, meta.scene_id)
-        if all(camera.name in labels for camera, role in zip(meta.cameras, meta.roles) if role in roles):
+        missing = {camera.name for camera, role in zip(meta.cameras, meta.roles) if role in roles and camera.name not in labels}
+        if not missing:
             continue  # decided from the scene's metadata: a resumed job reads no images of finished scenes
-        scene = dataset.full_scene(index)
-        missing = [view for view in scene.views if view.role in roles and view.name not in labels]
-        encoding = model.encode_scene(scene.source.batched())
-        for view in missing:
-            rendered = render_view(model, encoding, view, dataset.near, dataset.far, chunk_size, refinement, with_colour=False)
-            labels[view.name] = rendered.refined_segmentation.astype(np.uint8)
-        write_scene_labels(out, scene.scene_id, labels)
+        labels.update(label_scene(index, missing))
+        write_scene_labels(out, meta.scene_id, labels)
         done += 1
     return done
 
@@ -99,6 +134,18 @@ def pseudo_label_loss(
         return None
     nll = -log_probs[labelled].gather(-1, targets[labelled][:, None])[:, 0]
     return (weights * nll).sum() / weights.sum()
+
+
+def token_pseudo_labels(labels: Tensor, token_size: tuple[int, int]) -> Tensor:
+    """[B, V, H, W] source-view labels -> [B, V*h*w] the label of each token's centre pixel, in
+    the token order of slot attention's weights (view, row, column).
+
+    Why one pixel and not a vote: a token that straddles two objects has no one label; as for
+    `slot_guidance.token_targets`' surface points, the pixel under its centre decides."""
+    height, width = labels.shape[-2:]
+    rows = ((torch.arange(token_size[0], device=labels.device) + 0.5) * height / token_size[0]).long()
+    cols = ((torch.arange(token_size[1], device=labels.device) + 0.5) * width / token_size[1]).long()
+    return labels[:, :, rows][..., cols].flatten(1)
 
 
 def object_balance_weights(labels: Tensor, exponent: float) -> Tensor:

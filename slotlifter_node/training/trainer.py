@@ -48,7 +48,7 @@ from slotlifter_node.training.distributed import (
 )
 from slotlifter_node.training.monitor import RunMonitor, StepLosses
 from slotlifter_node.training.optim import build_optimizer, set_learning_rate
-from slotlifter_node.training.pseudo_labels import pseudo_label_loss
+from slotlifter_node.training.pseudo_labels import pseudo_label_loss, token_pseudo_labels
 from slotlifter_node.training.schedules import StepSchedule, schedule_at
 from slotlifter_node.training.slot_guidance import (
     attention_distill_loss,
@@ -109,7 +109,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             with _autocast(context.device):
                 output, attention = render_step(_encoder_view(batch, model, train_cfg), schedule)
             loss, colour_loss, depth_loss = training_loss(output, batch, train_cfg.depth_loss_weight, train_cfg.colour_loss_weight)
-            guidance = _sum_present(_guidance(output, attention, batch, train_cfg, step), _self_training(output, batch, train_cfg))
+            guidance = _sum_present(_guidance(output, attention, batch, train_cfg, step), _self_training(output, attention, batch, train_cfg))
             if guidance is not None:
                 loss = loss + guidance
             optimizer.zero_grad(set_to_none=True)
@@ -187,14 +187,20 @@ def _guidance(output: RenderOutput, attention: Tensor, batch: Batch, train: Trai
     return loss
 
 
-def _self_training(output: RenderOutput, batch: Batch, train: TrainConfig) -> Tensor | None:
-    """The weighted pseudo-label loss of this step, None while it is off or no ray is labelled."""
-    if train.pseudo_label_weight == 0:
-        return None
-    loss = pseudo_label_loss(
-        output.slot_probs, batch.target_pseudo_label, train.pseudo_label_background_weight, train.pseudo_label_object_balance
+def _self_training(output: RenderOutput, attention: Tensor, batch: Batch, train: TrainConfig) -> Tensor | None:
+    """The weighted pseudo-label losses of this step (rendered rays, slot attention's tokens),
+    None while both are off or nothing is labelled."""
+    weigh = {"background_weight": train.pseudo_label_background_weight, "object_balance": train.pseudo_label_object_balance}
+    rendered = attended = None
+    if train.pseudo_label_weight > 0:
+        rendered = pseudo_label_loss(output.slot_probs, batch.target_pseudo_label, **weigh)
+    if train.pseudo_label_attention_weight > 0:
+        token_probs = attention.float().flatten(2).transpose(1, 2)  # [B, K, V, h, w] -> [B, V*h*w, K]
+        attended = pseudo_label_loss(token_probs, token_pseudo_labels(batch.source_pseudo_label, attention.shape[-2:]), **weigh)
+    return _sum_present(
+        None if rendered is None else train.pseudo_label_weight * rendered,
+        None if attended is None else train.pseudo_label_attention_weight * attended,
     )
-    return None if loss is None else train.pseudo_label_weight * loss
 
 
 def _sum_present(*losses: Tensor | None) -> Tensor | None:
@@ -328,9 +334,10 @@ def _labelled_scenes(scenes: SceneSource, pseudo_labels: Path | None) -> SceneSu
 
 def _train_loader(options: TrainOptions, preset: Preset, context: DistributedContext, start_step: int):
     train_cfg = preset.train
-    if (train_cfg.pseudo_label_weight > 0) != (options.pseudo_labels is not None):
+    weights = {"pseudo_label_weight": train_cfg.pseudo_label_weight, "pseudo_label_attention_weight": train_cfg.pseudo_label_attention_weight}
+    if (max(weights.values()) > 0) != (options.pseudo_labels is not None):
         raise ValueError(
-            f"train.pseudo_label_weight {train_cfg.pseudo_label_weight} and --pseudo-labels {options.pseudo_labels}: "
+            f"train.{' and '.join(f'{name} {value}' for name, value in weights.items())} and --pseudo-labels {options.pseudo_labels}: "
             "self-training needs both a positive weight and a pseudo-label folder"
         )
     if options.pseudo_labels is not None and not (options.pseudo_labels / INFO_FILE).is_file():

@@ -2,6 +2,8 @@
 them, and the trainer using them (tiny generated data, a tiny untrained model)."""
 
 import math
+from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -10,7 +12,7 @@ import yaml
 from tiny_model import TINY_MODEL, generate_tiny_dataset
 
 from slotlifter_node.cli.main import main as slotlifter_cli
-from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
+from slotlifter_node.data.datasets import SceneRayDataset, make_collate, open_scenes
 from slotlifter_node.data.format import DatasetFormatError
 from slotlifter_node.data.pseudo_label_files import (
     NO_LABEL,
@@ -20,8 +22,9 @@ from slotlifter_node.data.pseudo_label_files import (
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.training.checkpoint import save_checkpoint
-from slotlifter_node.training.pseudo_labels import make_pseudo_labels, object_balance_weights, pseudo_label_loss
+from slotlifter_node.training.pseudo_labels import make_pseudo_labels, object_balance_weights, pseudo_label_loss, token_pseudo_labels
 from slotlifter_node.training.trainer import (
+    _self_training,
     TrainOptions,
     latest_checkpoint,
     split_dataset,
@@ -191,3 +194,51 @@ def test_the_trainer_learns_from_the_labels(labels_dir, data_dir, tmp_path):
     assert any(not torch.equal(without[name], with_labels[name]) for name in without)
     with pytest.raises(ValueError, match="needs both a positive weight and a pseudo-label folder"):
         run("no-folder", 1.0, None)
+
+
+def test_tokens_take_the_label_under_their_centre_in_attention_order():
+    # one scene, two 4x4 views; 2x2 tokens per view: centres at pixels (1, 1), (1, 3), (3, 1), (3, 3)
+    labels = torch.arange(32).reshape(1, 2, 4, 4)
+    assert token_pseudo_labels(labels, (2, 2)).tolist() == [[5, 7, 13, 15, 21, 23, 29, 31]]
+
+
+def test_source_views_carry_their_labels_and_padded_views_none(labels_dir, data_dir):
+    preset = load_preset("tabletop-small", TINY)
+    dataset = SceneRayDataset(open_scenes(data_dir, "train"), preset.data, ray_batch=4, pseudo_labels=labels_dir)
+    sample = dataset[0]
+    labels = read_scene_labels(labels_dir, sample.scene_id)
+    names = sample.source.names
+    assert sample.source_pseudo_label.shape == (len(names), 32, 32)
+    for view, name in enumerate(names):
+        np.testing.assert_array_equal(sample.source_pseudo_label[view].numpy(), labels[name])
+    fewer = replace(sample, source_pseudo_label=sample.source_pseudo_label[:1])
+    batch = make_collate(0.5, 5.0)([sample, fewer])
+    assert batch.source_pseudo_label.shape == (2, len(names), 32, 32)
+    assert (batch.source_pseudo_label[1, 1:] == NO_LABEL).all() and torch.equal(batch.source_pseudo_label[1, 0], sample.source_pseudo_label[0])
+
+
+def test_the_attention_loss_is_the_matched_cross_entropy_of_the_source_tokens():
+    torch.manual_seed(0)
+    attention = torch.softmax(torch.randn(1, 3, 2, 2, 2), dim=1).requires_grad_()  # [B, K, V, h, w]
+    labels = torch.randint(0, 3, (1, 2, 4, 4))
+    train_cfg = load_preset("tabletop-small", {"train": {"pseudo_label_weight": 0.0, "pseudo_label_attention_weight": 2.0}}).train
+    batch = SimpleNamespace(source_pseudo_label=labels, target_pseudo_label=None)
+    loss = _self_training(None, attention, batch, train_cfg)
+    token_probs = attention.permute(0, 2, 3, 4, 1).reshape(1, 8, 3)
+    assert loss.item() == pytest.approx(2.0 * pseudo_label_loss(token_probs, token_pseudo_labels(labels, (2, 2))).item(), rel=1e-6)
+    loss.backward()
+    assert attention.grad.abs().sum() > 0
+
+
+@pytest.mark.slow  # two 4-step tiny runs
+def test_the_attention_loss_alone_trains_the_model(labels_dir, data_dir, tmp_path):
+    def run(name, attention_weight, pseudo_labels):
+        config = tmp_path / f"{name}.yaml"
+        overrides = {"pseudo_label_weight": 0.0, "pseudo_label_attention_weight": attention_weight}
+        config.write_text(yaml.safe_dump({**TINY, "train": {**TINY["train"], **overrides}}))
+        out = tmp_path / name
+        train(TrainOptions(preset="tabletop-small", data=data_dir, out=out, config=config, steps=4, pseudo_labels=pseudo_labels))
+        return torch.load(latest_checkpoint(out), weights_only=True)["model"]
+
+    with_loss, without = run("attention", 1.0, labels_dir), run("without", 0.0, None)
+    assert any(not torch.equal(without[name], with_loss[name]) for name in without if name.startswith("slot_attention"))

@@ -152,7 +152,7 @@ def test_depth_dropout_hides_whole_views_from_the_encoder_and_nothing_from_the_g
 
     eye = torch.eye(4).expand(4, 3, 4, 4)
     source = SourceViews(torch.rand(4, 3, 3, 8, 8), torch.eye(3).expand(4, 3, 3, 3), eye, torch.ones(4, 3, dtype=torch.bool), torch.ones(4, 3, 8, 8))
-    batch = Batch(("a", "b", "c", "d"), source, None, None, None, None, None)
+    batch = Batch(("a", "b", "c", "d"), source, None, None, None, None, None, None)
     train_cfg = load_preset("tabletop-small", {"train": {"depth_input_dropout": 0.5}}).train
     torch.manual_seed(0)
     seen = _encoder_view(batch, model(True), train_cfg).source.depth

@@ -1,0 +1,26 @@
+# Session 28: st-rgbd-all (every weight trains, the colour loss stays on) plus the same cross-entropy
+# on slot attention's weights over the source tokens (pseudo_label_attention_weight 1). Labels:
+# slotlifter pseudo-labels --rgbd tabletop-small (all 1000 train scenes, source and novel views).
+model:
+  decoder:
+    lifted_colour: true
+    colour_blending: true
+    backdrop_grid: 8
+    unseen_fill: true
+train:
+  lr: 1.0e-4
+  warmup_steps: 100
+  lr_half_life: 3000
+  max_steps: 1000
+  val_every: 250
+  val_scenes: 6
+  checkpoint_every: 250
+  keep_checkpoints: 6
+  slot_noise_steps: 1
+  lift_anneal_steps: 1
+  slot_guidance_weight: 0.0
+  slot_guidance_render_weight: 0.0
+  pseudo_label_weight: 1.0
+  pseudo_label_attention_weight: 1.0
+  pseudo_label_background_weight: 0.3
+  pseudo_labelled_only: true
