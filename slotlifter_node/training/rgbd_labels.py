@@ -30,9 +30,9 @@ from slotlifter_node.perception.clouds import points_from_z_depth
 @dataclass(frozen=True)
 class RgbdSegmentation:
     """Region-growing parameters. Chosen on train scenes 0-29 of the 64x64 tabletop data against
-    their instance images (model card, session 28): per-view FG-ARI 0.968 at these values; link
-    1 cm 0.948, 3 cm 0.966; a chromaticity step of 0.08 or 0.1 the same; adding intensity to the
-    colour distance lowered it (shading splits objects)."""
+    their instance images (model card, session 28; source / novel views): per-view FG-ARI 0.970 /
+    0.965 at these values; link 1 cm 0.941 / 0.956, 3 cm 0.968 / 0.964; a chromaticity step of
+    0.08 the same as 0.1; without the colour cut 0.767 / 0.747."""
 
     link_distance: float = 0.02
     """Points closer than this (metres) may join one segment."""
