@@ -66,7 +66,7 @@ def make_pseudo_labels(
             if view.name in cameras
         }
 
-    return label_scenes(dataset, Path(out), info, range(start, len(dataset) if stop is None else stop), roles, label_scene)
+    return label_scenes(dataset, Path(out), info, start, stop, roles, label_scene)
 
 
 def make_rgbd_pseudo_labels(
@@ -85,18 +85,21 @@ def make_rgbd_pseudo_labels(
         labels = segment_rgbd([camera for camera, _ in views], [v.rgb for _, v in views], [v.depth for _, v in views], segmentation)
         return {camera.name: label for (camera, _), label in zip(views, labels) if camera.name in cameras}
 
-    return label_scenes(dataset, Path(out), info, range(start, len(dataset) if stop is None else stop), roles, label_scene)
+    return label_scenes(dataset, Path(out), info, start, stop, roles, label_scene)
 
 
-def label_scenes(dataset: SceneRayDataset, out: Path, info: dict, indices: range, roles: tuple[str, ...], label_scene) -> int:
+def label_scenes(
+    dataset: SceneRayDataset, out: Path, info: dict, start: int, stop: int | None, roles: tuple[str, ...], label_scene
+) -> int:
     """Write label_scene(index, camera names) -> {camera: (H, W) uint8} for the cameras of the
-    given roles of each scene of `indices` (cut at the dataset's end) that `out` does not label yet, so a stopped job resumes and a later
+    given roles of each scene [start, stop) (None: to the end) that `out` does not label yet, so a stopped job resumes and a later
     run can add the other role; `info` must match the folder's (`check_or_write_info`).
     Returns the number of scenes whose file was written now."""
     out.mkdir(parents=True, exist_ok=True)
     check_or_write_info(out, info)
     done = 0
-    for index in tqdm(range(indices.start, min(indices.stop, len(dataset))), desc="pseudo-labels", unit="scene"):
+    end = len(dataset) if stop is None else min(stop, len(dataset))
+    for index in tqdm(range(start, end), desc="pseudo-labels", unit="scene"):
         meta = dataset.scenes.meta(index)
         labels = read_scene_labels(out, meta.scene_id)
         missing = {camera.name for camera, role in zip(meta.cameras, meta.roles) if role in roles and camera.name not in labels}

@@ -36,8 +36,8 @@ def test_touching_blocks_part_where_their_colour_changes():
     image, depth = _two_touching_blocks(RED, GREEN)
     (labels,) = segment_rgbd([_camera_above_table()], [image], [depth], RgbdSegmentation())
     assert labels.dtype == np.uint8 and labels.shape == (64, 64)
-    assert set(np.unique(labels[20:40, 12:32])) == {1} or set(np.unique(labels[20:40, 12:32])) == {2}
-    assert len(np.unique(labels[20:40, 32:52])) == 1 and labels[30, 40] != labels[30, 20]
+    left, right = np.unique(labels[20:40, 12:32]), np.unique(labels[20:40, 32:52])
+    assert len(left) == len(right) == 1 and {left[0], right[0]} == {1, 2}  # one segment each, equal in size
     assert (labels[depth == 1.0] == 0).all()  # the table is background
 
 
