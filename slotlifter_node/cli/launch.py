@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import faulthandler
+import os
 import signal
 import subprocess
 import sys
@@ -22,6 +24,7 @@ import yaml
 ROLES = ("sim_rig", "oak_rig", "node", "grasp_client")
 DEFAULT_PROCESSES = ("sim_rig", "node", "grasp_client")
 TRANSPORTS = ("inprocess", "zenoh")
+ZENOH_CLOSE_TIMEOUT_S = 5.0
 
 
 class LaunchFileError(ValueError):
@@ -177,41 +180,73 @@ def run_role(role: str, config: LaunchConfig, params) -> int:
     """One role of a zenoh launch, in this process; runs until done or interrupted."""
     # the launcher stops its children with SIGINT; a launcher started in the background (nohup,
     # `&` in a script) passes SIGINT on as ignored, and Python then never raises KeyboardInterrupt
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    from slotlifter_node import messages
+    signal.signal(signal.SIGINT, _interrupted)
+    # children share the launcher's stdout, often a pipe: line by line, so that a child killed
+    # later has lost nothing it printed
+    sys.stdout.reconfigure(line_buffering=True)
     from slotlifter_node.transport.zenoh import ZenohTransport
 
     endpoint = (config.zenoh_endpoint,)
     transport = ZenohTransport(f"slotlifter_{role}", listen=endpoint) if role == "node" else ZenohTransport(f"slotlifter_{role}", listen=(), connect=endpoint)
     try:
-        if role == "node":
-            node = start_node(params, transport)
-            try:
-                threading.Event().wait()
-            except KeyboardInterrupt:
-                node.core.wait_idle(timeout_s=10.0)  # finish what the rig already sent
-                node.stop()
-                print(f"[node] {node.core.diagnostics().summary()}")
-        elif role == "grasp_client":
-            start_grasp_client(params, transport)
-            try:
-                threading.Event().wait()
-            except KeyboardInterrupt:
-                pass
-        else:
-            from slotlifter_node.node.build import load_node_rig
-
-            topic = params.image_topic.format(camera=load_node_rig(params).camera_names[0])
-            if not transport.wait_for_subscriber(topic, messages.IMAGE, timeout_s=120.0):
-                print(f"[sim_rig] nobody subscribed to {topic} within 120 s", file=sys.stderr)
-                return 1
-            if role == "oak_rig":
-                publish_oak_rig(config.oak, params, transport)
-            else:
-                publish_sim_rig(config.rig, params, transport)
+        status = _serve_role(role, config, params, transport)
     finally:
-        transport.close()
+        closed = _closed_within(transport, ZENOH_CLOSE_TIMEOUT_S)
+    if not closed:
+        print(f"[{role}] the Zenoh session did not close within {ZENOH_CLOSE_TIMEOUT_S:.0f} s; exiting without it",
+              file=sys.stderr, flush=True)
+        os._exit(status)  # a normal exit would wait on the wedged session again
+    return status
+
+
+def _serve_role(role: str, config: LaunchConfig, params, transport) -> int:
+    from slotlifter_node import messages
+
+    if role == "node":
+        node = start_node(params, transport)
+        try:
+            threading.Event().wait()
+        except KeyboardInterrupt:
+            node.core.wait_idle(timeout_s=10.0)  # finish what the rig already sent
+            node.stop()
+            print(f"[node] {node.core.diagnostics().summary()}")
+    elif role == "grasp_client":
+        start_grasp_client(params, transport)
+        try:
+            threading.Event().wait()
+        except KeyboardInterrupt:
+            pass
+    else:
+        from slotlifter_node.node.build import load_node_rig
+
+        topic = params.image_topic.format(camera=load_node_rig(params).camera_names[0])
+        if not transport.wait_for_subscriber(topic, messages.IMAGE, timeout_s=120.0):
+            print(f"[sim_rig] nobody subscribed to {topic} within 120 s", file=sys.stderr)
+            return 1
+        if role == "oak_rig":
+            publish_oak_rig(config.oak, params, transport)
+        else:
+            publish_sim_rig(config.rig, params, transport)
     return 0
+
+
+def _closed_within(transport, timeout_s: float) -> bool:
+    """Close the transport; False if that has not finished within timeout_s.
+
+    Why a deadline: Zenoh's teardown can wedge (its issues report closes that block while the
+    runtime is busy with a peer that is going away, as every peer of a launch does at once), and
+    a role whose work is done should exit, not hang until the launcher kills it."""
+    closing = threading.Thread(target=transport.close, name="transport-close", daemon=True)
+    closing.start()
+    closing.join(timeout_s)
+    return not closing.is_alive()
+
+
+def _interrupted(signum, frame) -> None:
+    """SIGINT: raise KeyboardInterrupt, and should this process still run 20 s later (the
+    launcher kills it at 30 s), print every thread's stack to stderr, to show where it hung."""
+    faulthandler.dump_traceback_later(20.0)
+    raise KeyboardInterrupt
 
 
 def start_node(params, transport):

@@ -8,6 +8,8 @@ import dataclasses
 import signal
 import subprocess
 import sys
+import threading
+import time
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -120,6 +122,23 @@ def test_launch_over_zenoh_runs_one_process_per_role(checkpoint, tmp_path):
     assert completed.returncode == 0, completed.stderr
     assert "[grasp client] stamp" in completed.stdout and "[node]" in completed.stdout
     assert "did not stop" not in completed.stderr
+
+
+def test_a_role_gives_up_on_a_transport_that_does_not_close():
+    from slotlifter_node.transport.zenoh import ZenohTransport
+
+    session = ZenohTransport("slotlifter_close_test", listen=(f"tcp/127.0.0.1:{node_support.free_port()}",))
+    assert launch._closed_within(session, timeout_s=5.0)
+
+    class WedgedTransport:
+        """Stands in for a wedged Zenoh teardown, which no test can provoke on demand."""
+
+        def close(self) -> None:
+            threading.Event().wait()
+
+    started = time.monotonic()
+    assert not launch._closed_within(WedgedTransport(), timeout_s=0.2)
+    assert time.monotonic() - started < 2.0
 
 
 def test_the_node_parameters_configure_the_pipeline(checkpoint):
