@@ -1,0 +1,67 @@
+"""Two `slotlifter eval` reports of the same scenes, scene by scene: is B better than A?
+
+    python tools/compare_reports.py A/report.json B/report.json [--metrics psnr fg_ari ...]
+
+Prints a markdown table: each metric's mean over the scenes both reports scored (per image, then
+per scene, as `slotlifter eval` averages), the paired difference B - A with its standard error,
+and in how many scenes B scores higher. Pairing by scene removes the scenes' own spread, which is
+far larger than the difference between two checkpoints (model card, session 9).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from slotlifter_node.training.metrics import scene_average
+
+DEFAULT_METRICS = ("psnr", "ssim", "ari", "fg_ari", "miou", "nv_ari", "nv_fg_ari", "nv_miou", "object_depth_error")
+
+
+def scene_means(report: dict, metric: str) -> dict[str, float]:
+    """{scene id: the scene's mean over its scored images} for the scenes that scored `metric`."""
+    means = {}
+    for scene in report["scenes"]:
+        mean = scene_average([scene.get(metric, [])])
+        if mean is not None:
+            means[scene["scene_id"]] = mean
+    return means
+
+
+def paired(a: dict[str, float], b: dict[str, float]) -> tuple[int, float, float, float, float, int] | None:
+    """(scenes, mean A, mean B, mean B - A, its standard error, scenes where B > A) over the shared scenes."""
+    shared = [scene for scene in a if scene in b]
+    if not shared:
+        return None
+    diffs = [b[s] - a[s] for s in shared]
+    mean_diff = sum(diffs) / len(diffs)
+    spread = math.sqrt(sum((d - mean_diff) ** 2 for d in diffs) / (len(diffs) - 1)) if len(diffs) > 1 else 0.0
+    return (len(shared), sum(a[s] for s in shared) / len(shared), sum(b[s] for s in shared) / len(shared),
+            mean_diff, spread / math.sqrt(len(diffs)), sum(d > 0 for d in diffs))
+
+
+def comparison_table(report_a: dict, report_b: dict, metrics: tuple[str, ...]) -> str:
+    lines = ["| metric | scenes | A | B | B - A (standard error) | scenes B > A |", "| --- | --- | --- | --- | --- | --- |"]
+    for metric in metrics:
+        result = paired(scene_means(report_a, metric), scene_means(report_b, metric))
+        if result is None:
+            continue
+        n, mean_a, mean_b, diff, error, higher = result
+        lines.append(f"| {metric} | {n} | {mean_a:.3f} | {mean_b:.3f} | {diff:+.3f} ({error:.3f}) | {higher} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("report_a", type=Path)
+    parser.add_argument("report_b", type=Path)
+    parser.add_argument("--metrics", nargs="+", default=list(DEFAULT_METRICS))
+    args = parser.parse_args()
+    reports = [json.loads(path.read_text()) for path in (args.report_a, args.report_b)]
+    print(comparison_table(*reports, tuple(args.metrics)))
+
+
+if __name__ == "__main__":
+    main()
