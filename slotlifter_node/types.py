@@ -28,8 +28,8 @@ class SourceViews:
     cam_to_world: [B, V, 4, 4] in model units.
     view_mask: [B, V] bool; False marks a padded (absent) view, ignored everywhere.
     depth: [B, V, H, W] measured z-depth along each optical axis, model units, NaN where there is
-        none; or None (no view has depth). Read by encoders with `depth_input` and by training's
-        slot guidance; everything else ignores it.
+        none; or None (no view has depth). Read by encoders with `depth_input`, the decoder's
+        `free_space_margin` and `occlusion_margin`, and training's slot guidance.
     """
 
     images: Tensor

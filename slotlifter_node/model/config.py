@@ -143,6 +143,17 @@ class DecoderConfig:
     27.32 (models/slotlifter-tabletop.md, session 20; on in the shipped file). Off in every preset.
     Not in the paper."""
 
+    free_space_margin: float | None = None
+    """Carve the density with the source views' measured depth, None = off: a point that some
+    source view sees more than this far (model units of z-depth) in front of the surface it measured
+    there renders nothing (`measured_depth.measured_free_space`). Needs depth in `SourceViews`;
+    without it, or where a view measured nothing, nothing is carved. No parameters. Not in the paper."""
+    occlusion_margin: float | None = None
+    """Colour blending and the unseen fill count a source view as seeing a point only if it measured
+    no surface more than this far (model units of z-depth) in front of it, None = off: else its
+    pixel there may show the occluder (`measured_depth.measured_occlusion`). Needs depth in
+    `SourceViews`; lifting, density and slots are unchanged. No parameters. Not in the paper."""
+
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own
     density, slot mixture and colour, backdrop probe included); this one then renders only depth,
@@ -158,6 +169,9 @@ class DecoderConfig:
         for name in ("backdrop_grid", "density_correction"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DecoderConfig.{name} must be >= 0 (0 = off), got {getattr(self, name)}")
+        for name in ("free_space_margin", "occlusion_margin"):
+            if getattr(self, name) is not None and getattr(self, name) < 0:
+                raise ValueError(f"DecoderConfig.{name} must be >= 0 (None = off), got {getattr(self, name)}")
         if self.unseen_fill and not self.backdrop_grid:
             raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
 
@@ -199,6 +213,12 @@ class ModelConfig:
             )
 
     # The short names other stages and the CLI use; each is stored once, in its sub-config.
+    @property
+    def reads_measured_depth(self) -> bool:
+        """Whether the model uses `SourceViews.depth` when it is given (the encoder's depth input or
+        the decoder's free space and occlusion tests); callers without depth may pass none."""
+        return self.encoder.depth_input or self.decoder.free_space_margin is not None or self.decoder.occlusion_margin is not None
+
     @property
     def num_slots(self) -> int:
         return self.slot_attention.num_slots

@@ -20,6 +20,7 @@ from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
 from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
+from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
 from slotlifter_node.model.render import (
@@ -215,9 +216,12 @@ class SlotLifter(nn.Module):
         lifted = self.lifting(samples, point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
-        kept = _kept(samples, point_keep)
+        kept = self._measured_visibility(_kept(samples, point_keep), flat_points, encoding.source)
         decoded = decoder(lifted, embedding, encoding.slots, points_per_ray, outside, kept, with_colour=with_colour)
         density = decoded.density.reshape(batch, num_rays, points_per_ray)
+        carving = self.config.decoder.free_space_margin
+        if carving is not None and encoding.source.depth is not None:
+            density = density.masked_fill(measured_free_space(flat_points, encoding.source, carving).reshape(density.shape), 0.0)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
         per_ray = None if probe is None else _kept_probe(probe, keep, num_rays)
         unseen_fill = None
@@ -234,6 +238,14 @@ class SlotLifter(nn.Module):
             unseen_fill,
         )
         return output, weights
+
+    def _measured_visibility(self, samples: ViewSamples, points: Tensor, source: SourceViews) -> ViewSamples:
+        """samples at points [B, N, 3] with the views that measured an occluder in front of a point
+        made invisible to it (`decoder.occlusion_margin`; unchanged when off or without depth)."""
+        margin = self.config.decoder.occlusion_margin
+        if margin is None or source.depth is None:
+            return samples
+        return dataclasses.replace(samples, visible=samples.visible & ~measured_occlusion(points, source, margin))
 
 
 def _forked(generator: torch.Generator | None) -> torch.Generator | None:

@@ -48,7 +48,7 @@ def measure(view: PreparedView, depth: np.ndarray) -> MeasuredDepth:
 def pinhole_depth(view: PreparedView, depth: np.ndarray) -> np.ndarray:
     """The camera's depth image (any size, NaN or 0 = none) on the grid of the model's input view
     `view.pinhole`, each pixel taking the depth pixel its ray falls in: (H, W) metres, NaN = none.
-    For encoders that read depth (`encoder.depth_input`)."""
+    For models that read depth (`ModelConfig.reads_measured_depth`)."""
     camera = view.native.resized(depth.shape[1], depth.shape[0])
     origins, directions = view.pinhole.pixel_rays()
     pixels, _ = camera.project(origins + directions)

@@ -101,7 +101,7 @@ class PerceptionConfig:
     12 held-out simulated scenes, slots only (`depth_segments` off) against RGB only: mask IoU
     0.560 / 0.440, overlap F 0.780 / 0.674, F@1cm 0.736 / 0.564, Chamfer 3.5 / 9.5 mm
     (benchmarks/results/perception_quality.md; simulated depth has no sensor noise). A checkpoint
-    whose encoder reads depth (`encoder.depth_input`) is given it too; with False it gets none."""
+    that reads depth (`ModelConfig.reads_measured_depth`) is given it too; with False it gets none."""
     warm_start: bool = False
     """Start slot attention from the previous frame set's slots instead of the learned queries.
     Off: with the shipped checkpoint, over the 50-frame-set live-rig sequence, it gave 1 id switch
@@ -232,7 +232,7 @@ class Perception:
             intrinsics=batch_tensor(intrinsics, self._device),
             cam_to_world=batch_tensor(poses, self._device),
             view_mask=torch.ones(1, len(views), dtype=torch.bool, device=self._device),
-            depth=self._model_depth(views, frame_set) if self.model.config.encoder.depth_input else None,
+            depth=self._model_depth(views, frame_set) if self.model.config.reads_measured_depth else None,
         )
 
     def _model_depth(self, views: list[PreparedView], frame_set: FrameSet) -> torch.Tensor | None:

@@ -407,3 +407,22 @@ def test_an_encoder_that_reads_depth_gets_each_cameras_measured_depth_in_model_u
         world = SCENE_BOX.points_to_world(points[view].permute(1, 2, 0)[measured[view]].double().numpy())
         _, z = frame.camera.project(world)
         np.testing.assert_allclose(z, frame.depth[expected], atol=1e-4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("decoder_options", "gets_depth"), [({"free_space_margin": 0.1}, True), ({"occlusion_margin": 0.3}, True), ({}, False)])
+def test_a_model_whose_decoder_tests_measured_depth_is_given_it(decoder_options, gets_depth):
+    from slotlifter_node.model.slotlifter import SlotLifter
+
+    decoder = dataclasses.replace(PRESET.model.decoder, **decoder_options)
+    preset = dataclasses.replace(PRESET, model=dataclasses.replace(PRESET.model, decoder=decoder))
+    model = SlotLifter(preset.model).eval()
+    seen = []
+    encode_scene = model.encode_scene
+    model.encode_scene = lambda source, **kwargs: seen.append(source.depth) or encode_scene(source, **kwargs)
+    frames, _ = frame_set(SEPARATED, ring_cameras(preset.data.image_size[0]))
+    Perception(model, preset, PerceptionConfig(render_size=(8, 8)), SCENE_BOX).process(frames)
+    assert (seen[0] is not None) == gets_depth
+    if gets_depth:  # model units: the scene box maps the frames' metres
+        expected = SCENE_BOX.distance_to_model(frames.frames["cam0"].depth)
+        np.testing.assert_allclose(seen[0][0, 0].numpy(), expected, atol=1e-5, equal_nan=True)

@@ -1,0 +1,120 @@
+"""Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin): which points
+the rig's depth empties, and which views it says cannot see a point."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+from model_fixtures import random_source, rays_of_view, tiny_config
+
+from slotlifter_node.geometry.rays import project_points
+from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
+from slotlifter_node.model.slotlifter import SlotLifter
+
+SIZE = 16
+
+
+def _one_view_with_depth(depth: torch.Tensor):
+    """One 16x16 view of batch 1 whose measured z-depth is `depth` [H, W]."""
+    source = random_source(1, 1, SIZE, SIZE)
+    return dataclasses.replace(source, depth=depth[None, None].clone())
+
+
+def _points_through_pixel(source, row: int, col: int, z: torch.Tensor) -> torch.Tensor:
+    """[1, N, 3] points on the ray of pixel (row, col) of view 0 at z-depths z [N]."""
+    k, pose = source.intrinsics[0, 0], source.cam_to_world[0, 0]
+    pixel = torch.tensor([(col + 0.5 - k[0, 2]) / k[0, 0], (row + 0.5 - k[1, 2]) / k[1, 1], 1.0])
+    camera_points = pixel[None] * z[:, None]
+    points = camera_points @ pose[:3, :3].T + pose[:3, 3]
+    _, projected_z = project_points(points[None], source.intrinsics, source.cam_to_world)
+    torch.testing.assert_close(projected_z[0, 0], z)  # the fixture's cameras look along +z
+    return points[None]
+
+
+def test_points_in_front_of_the_measured_surface_are_free_and_the_rest_are_not():
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    z = torch.tensor([1.0, 2.9, 2.99, 3.0, 3.5])
+    free = measured_free_space(_points_through_pixel(source, 8, 8, z), source, margin=0.05)
+    assert free[0].tolist() == [True, True, False, False, False]
+
+
+def test_a_pixel_without_measurement_and_its_neighbours_carve_nothing():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[8, 8] = float("nan")
+    source = _one_view_with_depth(depth)
+    z = torch.tensor([1.0, 2.0])
+    assert not measured_free_space(_points_through_pixel(source, 8, 9, z), source, margin=0.05).any()
+    assert measured_free_space(_points_through_pixel(source, 8, 11, z), source, margin=0.05).all()
+
+
+def test_an_object_silhouette_is_not_carved_by_the_farther_surface_beside_it():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, :8] = 2.0  # an object on the left half, the table farther on the right
+    source = _one_view_with_depth(depth)
+    on_the_object_edge = _points_through_pixel(source, 8, 7, torch.tensor([2.0]))
+    in_front_of_the_table = _points_through_pixel(source, 8, 10, torch.tensor([2.0]))
+    assert not measured_free_space(on_the_object_edge, source, margin=0.05).any()
+    assert measured_free_space(in_front_of_the_table, source, margin=0.05).all()
+
+
+def test_a_view_that_measured_a_nearer_surface_cannot_see_the_point_behind_it():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, 11:] = float("nan")  # nothing measured on the right: the room past the table
+    source = _one_view_with_depth(depth)
+    z = torch.tensor([2.0, 3.0, 3.05, 3.2])
+    occluded = measured_occlusion(_points_through_pixel(source, 8, 8, z), source, margin=0.1)
+    assert occluded[0, 0].tolist() == [False, False, False, True]
+    past_the_table = _points_through_pixel(source, 8, 14, torch.tensor([2.0, 9.0]))
+    assert not measured_occlusion(past_the_table, source, margin=0.1).any()
+    beside_the_table = _points_through_pixel(source, 8, 11, torch.tensor([9.0]))
+    assert measured_occlusion(beside_the_table, source, margin=0.1).all()  # its measured neighbour is nearer
+
+
+def test_occluded_views_lose_the_blend_and_only_the_blend():
+    """With every view occluded everywhere, the blend has nothing to read and colour changes, while
+    depth and slot probabilities (lifting, density) stay exactly as without the option."""
+    torch.manual_seed(0)
+    source = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 0.5))  # a wall right in front
+    plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True)).eval()
+    with torch.no_grad():
+        plain.decoder.colour_blending.mix.bias.fill_(5.0)  # the blend's share near 1, so the views' colours show
+    occluding = SlotLifter(dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, occlusion_margin=0.1))).eval()
+    occluding.load_state_dict(plain.state_dict())
+    rays = rays_of_view(source, 0)
+    with torch.no_grad():
+        before = plain.render_rays(plain.encode_scene(source), rays)
+        after = occluding.render_rays(occluding.encode_scene(source), rays)
+    torch.testing.assert_close(after.depth, before.depth)
+    torch.testing.assert_close(after.slot_probs, before.slot_probs)
+    assert (after.rgb - before.rgb).abs().max() > 1e-3
+
+
+def test_no_depth_is_a_clear_error():
+    source = random_source(1, 1, SIZE, SIZE)
+    with pytest.raises(ValueError, match="no depth"):
+        measured_free_space(torch.zeros(1, 2, 3), source, margin=0.05)
+
+
+def test_a_source_view_renders_nothing_in_front_of_its_measured_depth():
+    """Random weights put density anywhere; with the option on, no ray of the view that measured
+    depth 2.5 everywhere ends before 2.5 - margin (its rendered distance is at least its z-depth)."""
+    torch.manual_seed(0)
+    margin, measured = 0.1, 2.5
+    source = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), measured))
+    plain = SlotLifter(tiny_config()).eval()
+    carving = SlotLifter(dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, free_space_margin=margin))).eval()
+    carving.load_state_dict(plain.state_dict())
+    rays = rays_of_view(source, 0)
+    with torch.no_grad():
+        before = plain.render_rays(plain.encode_scene(source), rays).depth
+        after = carving.render_rays(carving.encode_scene(source), rays).depth
+    assert (before < measured - margin).any()  # the check below can fail
+    assert (after >= measured - margin - 1e-4).all()
+
+
+@pytest.mark.parametrize("name", ["free_space_margin", "occlusion_margin"])
+def test_a_negative_margin_is_refused(name):
+    with pytest.raises(ValueError, match=name):
+        dataclasses.replace(tiny_config().decoder, **{name: -0.1})
