@@ -212,13 +212,13 @@ class ModelConfig:
                 f"must both be divisible by decoder.num_heads {self.decoder.num_heads}"
             )
 
-    # The short names other stages and the CLI use; each is stored once, in its sub-config.
     @property
     def reads_measured_depth(self) -> bool:
         """Whether the model uses `SourceViews.depth` when it is given (the encoder's depth input or
         the decoder's free space and occlusion tests); callers without depth may pass none."""
         return self.encoder.depth_input or self.decoder.free_space_margin is not None or self.decoder.occlusion_margin is not None
 
+    # The short names other stages and the CLI use; each is stored once, in its sub-config.
     @property
     def num_slots(self) -> int:
         return self.slot_attention.num_slots

@@ -20,9 +20,9 @@ from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
 from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
-from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
+from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
 from slotlifter_node.model.render import (
     backdrop_colour,
     background_slot_colour,
