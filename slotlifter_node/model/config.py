@@ -58,7 +58,10 @@ class SlotAttentionConfig:
     slot_dim: int = 256
     """S: slot width."""
     iterations: int = 3
-    """Attention iterations; only the last one carries gradient (BO-QSA)."""
+    """Attention iterations; only the last one carries gradient (BO-QSA). It adds no parameters, so a
+    trained file can run more than it trained with; for the shipped file (3) that parted some merged
+    objects and merged others: val-10 FG-ARI rose with 7, the first 17 test scenes fell
+    (models/slotlifter-tabletop.md, session 33)."""
     mlp_ratio: int = 4
     """Hidden width of the residual slot MLP, in multiples of S."""
     drop_path: float = 0.2
