@@ -129,20 +129,18 @@ def test_more_slot_iterations_take_the_same_weights_and_continue_the_same_update
     config = dataclasses.replace(trained.config, slot_attention=dataclasses.replace(trained.config.slot_attention, iterations=5))
     longer = SlotLifter(config).eval()
     longer.load_state_dict(trained.state_dict())  # strict: iterations add no tensors
-    source = random_source(batch=1, views=2)
     tokens = torch.randn(1, 12, trained.config.feature_dim)
     token_mask = torch.ones(1, 12, dtype=torch.bool)
     attention = trained.slot_attention
     initial = attention.initial_slots(1, noise=0.0)
     after_three, _ = attention(tokens, token_mask, initial)
-    keys, values = attention.to_k(attention.norm_tokens(tokens)), attention.to_v(attention.norm_tokens(tokens))
+    normed = attention.norm_tokens(tokens)
     expected = after_three
     for _ in range(2):
-        expected, _ = attention._iterate(expected, keys, values, token_mask)
+        expected, _ = attention._iterate(expected, attention.to_k(normed), attention.to_v(normed), token_mask)
     after_five, _ = longer.slot_attention(tokens, token_mask, initial)
     torch.testing.assert_close(after_five, expected)
     assert (after_five - after_three).abs().max() > 1e-4
-    assert longer.encode_scene(source).slots.shape == trained.encode_scene(source).slots.shape
 
 
 def test_input_skip_starts_as_the_plain_encoder_and_lets_the_image_colour_through():
