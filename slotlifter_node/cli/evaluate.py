@@ -20,7 +20,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--refine-masks", action="store_true",
         help="also score the source views after snapping their slot probabilities to the camera image, and novel views "
-        "with those refined masks carried over through the rendered depth (refined_* metrics)",
+        "with those refined masks carried over to the surface the source views' measured depth puts there (the rendered "
+        "depth where they have none) (refined_* metrics)",
     )
     parser.add_argument(
         "--points-per-ray", type=int, default=None,

@@ -9,7 +9,9 @@ pairwise term rewards a pixel for agreeing with nearby pixels of similar colour,
 mean-field steps approximate the posterior. No labels and nothing learned; it needs the image
 the probabilities were rendered for, so it applies to the views a camera took. A view no camera
 took (a novel view) gets the refined masks of the cameras that see its surface instead
-(`probabilities_seen_from_sources`, `fuse_probabilities`), through the rendered depth.
+(`probabilities_seen_from_sources`, `fuse_probabilities`). Where the rig measured depth, that surface
+is the one the measurements put along the view's ray (`measured_surface_distance`), otherwise the
+rendered one.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from slotlifter_node.model.lifting import sample_maps
+from slotlifter_node.model.measured_depth import measured_free_space
 from slotlifter_node.types import SourceViews
 
 
@@ -49,10 +52,31 @@ class MaskRefinement:
     something else there). Chosen on val scenes 0-9 (64 samples per ray, the shipped checkpoint,
     session 17 of the model card): NV-FG-ARI 0.793 unrefined, 0.809 / 0.806 / 0.813 / 0.824 / 0.819
     at 0.05 / 0.1 / 0.2 / 0.4 / 0.8, 0.819 with any distance; replacing the novel view's own
-    probabilities by the sources' instead of multiplying them gave 0.765-0.795."""
+    probabilities by the sources' instead of multiplying them gave 0.765-0.795. Used where the
+    source views carry no measured depth (or `measured_surfaces` is off)."""
+    measured_surfaces: bool = True
+    """Where the source views carry measured depth, carry their masks to the surface the
+    measurements put along a novel view's ray (`measured_surface_distance`), not to the rendered
+    depth, whose object silhouettes are blurred. Val scenes 10-39, 64 samples per ray, the session
+    33 file (`tools/refinement_sweep.py`, session 34 of the model card): NV-FG-ARI 0.800 unrefined,
+    0.792 through the rendered depth, 0.841 through the measured surface; 0.841 too when the search
+    starts from the true depth instead of the rendered one."""
+    surface_window: float = 0.8
+    """Model units along the ray either side of the rendered distance searched for the measured
+    surface (0.4: NV-FG-ARI 0.839, val 10-39)."""
+    surface_tolerance: float = 0.015
+    """Model units of z-depth: a point lies on a view's measured surface within this of it
+    (0.01 / 0.02: NV-FG-ARI 0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here; val 10-39)."""
+    surface_step: float = 0.01
+    """Model units between the points searched along the ray (below the tolerance, so that no
+    surface falls between two of them)."""
+    free_space_margin: float = 0.05
+    """Model units: a point some view measured more than this in front of its surface is empty
+    (`model.measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838,
+    val 10-39)."""
 
     def __post_init__(self) -> None:
-        for name in ("position_sigma", "colour_sigma", "weight", "source_tolerance"):
+        for name in ("position_sigma", "colour_sigma", "weight", "source_tolerance", "surface_window", "surface_tolerance", "surface_step", "free_space_margin"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"MaskRefinement.{name} must be positive, got {getattr(self, name)}")
         if self.iterations < 1:
@@ -102,6 +126,35 @@ def _shifted(padded: Tensor, radius: int, dy: int, dx: int) -> Tensor:
     return padded[..., radius + dy : radius + dy + height, radius + dx : radius + dx + width]
 
 
+def measured_surface_distance(origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, refinement: MaskRefinement) -> tuple[Tensor, Tensor]:
+    """Where the source views' measured depth puts the surface along rays.
+
+    origins, directions [B, N, 3] model units (unit directions); rendered [B, N] the distance the
+    model rendered along each ray. Searches `refinement.surface_window` either side of it in steps
+    of `surface_step` for the nearest point that lies on some view's measured surface and that
+    no view measured as empty. Returns distance [B, N] (the rendered one where nothing is found)
+    and found [B, N] bool. Why: at an object's silhouette the rendered depth falls between the
+    object and what lies behind it, on neither.
+    """
+    window, step = refinement.surface_window, refinement.surface_step
+    offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
+    distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
+    points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
+    on_surface = _on_measured_surface(points, source, refinement.surface_tolerance)[1].any(dim=1)
+    candidate = (on_surface & ~measured_free_space(points, source, refinement.free_space_margin)).unflatten(1, distances.shape[1:])
+    found = candidate.any(dim=-1)
+    nearest = distances.gather(-1, candidate.to(torch.uint8).argmax(dim=-1, keepdim=True))[..., 0]
+    return torch.where(found, nearest, rendered), found
+
+
+def _on_measured_surface(points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
+    """points [B, N, 3] -> `maps` sampled there ([B, V, N, C] each, as `sample_maps`) and [B, V, N]
+    bool: the point's z-depth in view v is within `tolerance` of the depth v measured there (never
+    where it measured none)."""
+    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, source.depth[:, :, None]])
+    return sampled, visible & ((z - measured[..., 0]).abs() < tolerance)
+
+
 def probabilities_seen_from_sources(points: Tensor, source: SourceViews, probs: Tensor, distance: Tensor, tolerance: float) -> tuple[Tensor, Tensor]:
     """What the source views' masks say about surface points.
 
@@ -114,7 +167,19 @@ def probabilities_seen_from_sources(points: Tensor, source: SourceViews, probs: 
     """
     (sampled, rendered), visible, _ = sample_maps(points, source, [probs, distance[:, :, None]])  # [B, V, N, K], [B, V, N, 1]
     true_distance = (points[:, None] - source.cam_to_world[:, :, None, :3, 3]).norm(dim=-1)  # [B, V, N]
-    agrees = visible & ((rendered[..., 0] - true_distance).abs() < tolerance)
+    return _mean_over_agreeing_views(sampled, visible & ((rendered[..., 0] - true_distance).abs() < tolerance))
+
+
+def probabilities_seen_on_measured_surfaces(points: Tensor, source: SourceViews, probs: Tensor, tolerance: float) -> tuple[Tensor, Tensor]:
+    """As `probabilities_seen_from_sources`, with the views that measured a surface within
+    `tolerance` (model units of z-depth) of each point agreeing, instead of those that rendered one."""
+    (sampled,), agrees = _on_measured_surface(points, source, tolerance, [probs])
+    return _mean_over_agreeing_views(sampled, agrees)
+
+
+def _mean_over_agreeing_views(sampled: Tensor, agrees: Tensor) -> tuple[Tensor, Tensor]:
+    """sampled [B, V, N, K], agrees [B, V, N] bool -> mean [B, N, K] over the agreeing views, and
+    [B, N] bool: some view agrees."""
     weights = agrees.to(sampled.dtype)[..., None]
     count = weights.sum(dim=1)  # [B, N, 1]
     return (weights * sampled).sum(dim=1) / count.clamp(min=1.0), count[..., 0] > 0

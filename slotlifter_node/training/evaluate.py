@@ -6,7 +6,8 @@ argmax slot; scores are per image, averaged per scene, then over scenes. The tra
 validation uses the same code on a few val scenes. With a `MaskRefinement`, the source views are
 also scored after snapping their slot probabilities to the camera image's edges (the refined_*
 metrics); novel views have no camera image, so theirs (refined_nv_*) multiply their own
-probabilities by the refined ones of the source views that see their rendered surface.
+probabilities by the refined ones of the source views that see their surface (the one the rig's
+measured depth puts along their rays, where it has depth; otherwise the rendered one).
 """
 
 from __future__ import annotations
@@ -26,7 +27,14 @@ from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, 
 from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig, load_rig
-from slotlifter_node.perception.mask_refinement import MaskRefinement, fuse_probabilities, probabilities_seen_from_sources, refine_probabilities
+from slotlifter_node.perception.mask_refinement import (
+    MaskRefinement,
+    fuse_probabilities,
+    measured_surface_distance,
+    probabilities_seen_from_sources,
+    probabilities_seen_on_measured_surfaces,
+    refine_probabilities,
+)
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.training.visualize import colour_labels, panel, save_png
@@ -135,14 +143,20 @@ def refined_from_sources(
     view: FullView, prediction: ViewPrediction, source: SourceViews, sources: list[ViewPrediction], refinement: MaskRefinement
 ) -> ViewPrediction:
     """`prediction` of a view no camera took, with refined_probs: its own probabilities times the
-    refined ones of the `sources` (the renders of `source`'s views, in order) that see the
-    surface it rendered (`probabilities_seen_from_sources`)."""
+    refined ones of the `sources` (the renders of `source`'s views, in order) that see its surface:
+    where the source views measured depth (and `refinement.measured_surfaces`), the surface those
+    measurements put along its rays (`measured_surface_distance`); otherwise the one it rendered."""
     shape = (view.height, view.width)
-    depth = torch.from_numpy(prediction.depth).reshape(-1, 1)
-    points = (view.target.origins + view.target.directions * depth)[None]  # [1, H*W, 3]
+    origins, directions = view.target.origins[None], view.target.directions[None]  # [1, H*W, 3]
+    rendered = torch.from_numpy(prediction.depth).reshape(1, -1)
     probs = torch.stack([p.refined_probs for p in sources])[None]  # [1, V, K, H, W]
-    distances = torch.stack([torch.from_numpy(p.depth) for p in sources])[None]  # [1, V, H, W]
-    seen, seen_mask = probabilities_seen_from_sources(points, source, probs, distances, refinement.source_tolerance)
+    if refinement.measured_surfaces and source.depth is not None:
+        distance, found = measured_surface_distance(origins, directions, rendered, source, refinement)
+        seen, seen_mask = probabilities_seen_on_measured_surfaces(origins + directions * distance[..., None], source, probs, refinement.surface_tolerance)
+        seen_mask = seen_mask & found
+    else:
+        distances = torch.stack([torch.from_numpy(p.depth) for p in sources])[None]  # [1, V, H, W]
+        seen, seen_mask = probabilities_seen_from_sources(origins + directions * rendered[..., None], source, probs, distances, refinement.source_tolerance)
     own = prediction.slot_probs.flatten(1).T  # [H*W, K]
     fused = fuse_probabilities(own, seen[0], seen_mask[0])
     return replace(prediction, refined_probs=fused.T.reshape(-1, *shape))

@@ -6,7 +6,9 @@ from slotlifter_node.geometry.camera import look_at
 from slotlifter_node.perception.mask_refinement import (
     MaskRefinement,
     fuse_probabilities,
+    measured_surface_distance,
     probabilities_seen_from_sources,
+    probabilities_seen_on_measured_surfaces,
     refine_probabilities,
 )
 from slotlifter_node.types import SourceViews
@@ -56,7 +58,10 @@ def test_mismatched_views_or_pixels_are_refused():
         refine_probabilities(torch.full((1, 3, 8, 8), 1 / 3), torch.zeros(1, 3, 8, 9), MaskRefinement())
 
 
-@pytest.mark.parametrize("field, value", [("position_sigma", 0.0), ("colour_sigma", -0.1), ("weight", 0.0), ("iterations", 0)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("position_sigma", 0.0), ("colour_sigma", -0.1), ("weight", 0.0), ("iterations", 0), ("surface_window", 0.0), ("surface_tolerance", -0.01), ("surface_step", 0.0)],
+)
 def test_settings_out_of_range_are_refused(field, value):
     with pytest.raises(ValueError, match=f"MaskRefinement.{field}"):
         MaskRefinement(**{field: value})
@@ -90,3 +95,55 @@ def test_fusing_multiplies_where_seen_and_keeps_the_own_probabilities_elsewhere(
     assert fused.argmax(dim=-1).tolist() == [1, 0, 0]  # agreed; not seen; a complete disagreement keeps the own slot's floor share
     assert torch.allclose(fused.sum(dim=-1), torch.ones(3))
     assert torch.equal(fused[1], own[1])
+
+
+def _measuring(source: SourceViews, depth_0: float, depth_1: float) -> SourceViews:
+    """`source` with flat measured z-depth maps (NaN: that camera measured nothing)."""
+    size = source.images.shape[-1]
+    depth = torch.stack([torch.full((size, size), depth_0), torch.full((size, size), depth_1)])[None]
+    return SourceViews(source.images, source.intrinsics, source.cam_to_world, source.view_mask, depth)
+
+
+def _ray_along_minus_x() -> tuple[torch.Tensor, torch.Tensor]:
+    """One ray from (1.5, 0.3, 0) along -x: camera 0 (at x = 2, looking along -x) sees its point at
+    distance t at z-depth 0.5 + t."""
+    return torch.tensor([[[1.5, 0.3, 0.0]]]), torch.tensor([[[-1.0, 0.0, 0.0]]])
+
+
+def test_the_measured_surface_replaces_a_rendered_depth_that_falls_short_of_it():
+    origins, directions = _ray_along_minus_x()
+    source = _measuring(_two_cameras_on_the_origin(), 2.0, float("nan"))  # camera 0 measured the plane x = 0
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement())
+    assert found.tolist() == [[True]]
+    assert abs(distance.item() - 1.5) < MaskRefinement().surface_tolerance  # on the plane, not at the rendered 1.3
+
+
+def test_the_nearest_measured_surface_no_view_sees_through_is_taken():
+    origins, directions = _ray_along_minus_x()
+    # camera 1 measured the plane y = 0.3, in which the whole ray lies; camera 0 sees through its
+    # points nearer than x = margin (its surface at x = 0 less the free-space margin)
+    source = _measuring(_two_cameras_on_the_origin(), 2.0, 1.7)
+    refinement = MaskRefinement()
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, refinement)
+    assert found.tolist() == [[True]]
+    first_unseen_through = 1.5 - refinement.free_space_margin
+    assert first_unseen_through - 1e-4 <= distance.item() <= first_unseen_through + refinement.surface_step + 1e-4
+
+
+def test_without_a_measured_surface_near_the_ray_the_rendered_depth_is_kept():
+    origins, directions = _ray_along_minus_x()
+    source = _measuring(_two_cameras_on_the_origin(), 4.0, float("nan"))  # camera 0's surface lies 2 units past the render
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement())
+    assert found.tolist() == [[False]] and distance.item() == pytest.approx(1.3)
+
+
+def test_a_point_takes_the_masks_of_the_views_that_measured_a_surface_there():
+    probs = torch.zeros(1, 2, 3, 16, 16)
+    probs[0, 0, 1] = 1.0
+    probs[0, 1, 2] = 1.0
+    origin = torch.zeros(1, 1, 3)
+    # camera 0 measured the origin's plane, camera 1 a surface 1 unit in front of it
+    seen, seen_mask = probabilities_seen_on_measured_surfaces(origin, _measuring(_two_cameras_on_the_origin(), 2.0, 1.0), probs, tolerance=0.02)
+    assert seen_mask.tolist() == [[True]] and torch.allclose(seen[0, 0], torch.tensor([0.0, 1.0, 0.0]))
+    _, nobody = probabilities_seen_on_measured_surfaces(origin, _measuring(_two_cameras_on_the_origin(), float("nan"), 1.0), probs, tolerance=0.02)
+    assert nobody.tolist() == [[False]]
