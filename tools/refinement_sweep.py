@@ -22,11 +22,12 @@ import torch
 from tqdm import tqdm
 
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
+from slotlifter_node.data.datasets import FullView, SceneRayDataset, open_scenes
 from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
-from slotlifter_node.data.datasets import FullView, SceneRayDataset, open_scenes
 from slotlifter_node.training.evaluate import ViewPrediction, refined_from_sources, render_view
+from slotlifter_node.types import SourceViews
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class Rendered:
     """One scene's renders: the encoded source views (`SourceViews`, batch of one), and per view
     (its `FullView`, its `ViewPrediction` without colour), the source views in encoding order."""
 
-    source: object
+    source: SourceViews
     sources: list[tuple[FullView, ViewPrediction]]
     novel: list[tuple[FullView, ViewPrediction]]
 
@@ -101,7 +102,7 @@ def score_variant(scene: Rendered, refinement: MaskRefinement | None, true_depth
             truth = view.target.depth.numpy().reshape(prediction.depth.shape)
             prediction = replace(prediction, depth=np.where(np.isfinite(truth), truth, prediction.depth).astype(np.float32))
         novel.append((view, refined_from_sources(view, prediction, scene.source, sources, refinement)))
-    source_scores = _scores([(_truth(v), p.refined_segmentation) for v, p in zip((v for v, _ in scene.sources), sources)])
+    source_scores = _scores([(_truth(v), p.refined_segmentation) for (v, _), p in zip(scene.sources, sources)])
     return source_scores, _scores([(_truth(v), p.refined_segmentation) for v, p in novel])
 
 
@@ -130,7 +131,6 @@ def main() -> None:
                         help="a MaskRefinement setting to score besides the defaults (repeatable)")
     parser.add_argument("--true-depth", action="store_true", help="also score the defaults from the novel views' true depth")
     args = parser.parse_args()
-    torch.set_flush_denormal(True)
     variants = [("own masks", None, False), ("defaults", MaskRefinement(), False)]
     variants += [(*parse_variant(items), False) for items in args.variant]
     if args.true_depth:

@@ -126,7 +126,9 @@ def _shifted(padded: Tensor, radius: int, dy: int, dx: int) -> Tensor:
     return padded[..., radius + dy : radius + dy + height, radius + dx : radius + dx + width]
 
 
-def measured_surface_distance(origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, refinement: MaskRefinement) -> tuple[Tensor, Tensor]:
+def measured_surface_distance(
+    origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, refinement: MaskRefinement, chunk_size: int = 4096
+) -> tuple[Tensor, Tensor]:
     """Where the source views' measured depth puts the surface along rays.
 
     origins, directions [B, N, 3] model units (unit directions); rendered [B, N] the distance the
@@ -134,8 +136,13 @@ def measured_surface_distance(origins: Tensor, directions: Tensor, rendered: Ten
     of `surface_step` for the nearest point that lies on some view's measured surface and that
     no view measured as empty. Returns distance [B, N] (the rendered one where nothing is found)
     and found [B, N] bool. Why: at an object's silhouette the rendered depth falls between the
-    object and what lies behind it, on neither.
+    object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
+    2 * window / step points in every view).
     """
+    if origins.shape[1] > chunk_size:
+        parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
+                                           source, refinement, chunk_size) for i in range(0, origins.shape[1], chunk_size)]
+        return torch.cat([distance for distance, _ in parts], dim=1), torch.cat([found for _, found in parts], dim=1)
     window, step = refinement.surface_window, refinement.surface_step
     offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
     distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]

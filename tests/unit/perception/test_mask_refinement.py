@@ -147,3 +147,15 @@ def test_a_point_takes_the_masks_of_the_views_that_measured_a_surface_there():
     assert seen_mask.tolist() == [[True]] and torch.allclose(seen[0, 0], torch.tensor([0.0, 1.0, 0.0]))
     _, nobody = probabilities_seen_on_measured_surfaces(origin, _measuring(_two_cameras_on_the_origin(), float("nan"), 1.0), probs, tolerance=0.02)
     assert nobody.tolist() == [[False]]
+
+
+def test_the_search_in_chunks_of_rays_finds_what_it_finds_at_once():
+    origins, directions = _ray_along_minus_x()
+    origins = origins + torch.tensor([[[0.0, 0.0, 0.05]], [[0.0, 0.0, -0.05]], [[0.0, 0.0, 0.0]]]).reshape(1, 3, 3)
+    directions = directions.expand(1, 3, 3)
+    rendered = torch.tensor([[1.3, 1.6, 3.0]])
+    source = _measuring(_two_cameras_on_the_origin(), 2.0, float("nan"))
+    whole = measured_surface_distance(origins, directions, rendered, source, MaskRefinement())
+    chunked = measured_surface_distance(origins, directions, rendered, source, MaskRefinement(), chunk_size=2)
+    assert whole[1].tolist() == [[True, True, False]]  # the third ray's render lies 1.5 past the surface, beyond the window
+    assert torch.equal(whole[0], chunked[0]) and torch.equal(whole[1], chunked[1])
