@@ -6,7 +6,8 @@ source views' measured depth puts on its ray (a source view's own measurement; f
 without one keep the full render's masks. With `box`, the training's locality box is applied as
 in training (object slots empty outside it). Reads the renders that
 `tools/refinement_sweep.py --cache DIR` keeps (64 samples per ray, the session 33 file). `box:FLOOR` sets
-the box's floor (model units) instead of the training's.
+the box's floor (model units) instead of the training's. HALF_WIDTH 0: whole rays from the data's near
+to far, as evaluation renders them (POINTS samples), to see what the box alone does.
 
     python models/slotlifter-tabletop.run/session34/surface_slots_trial.py DIR START STOP HALF_WIDTH POINTS [box | box:FLOOR]
 """
@@ -53,6 +54,8 @@ with torch.no_grad():
             else:
                 distance, found = measured_surface_distance(origins, directions, rendered, source, MaskRefinement())
             rays = Rays(origins, directions, (distance - half_width).clamp_min(0.05), distance + half_width)
+            if half_width == 0:
+                rays, found = view.target.rays(preset.data.near, preset.data.far), torch.ones_like(found)
             segment = model.render_rays(encoding, rays, chunk_size=4096, with_colour=False, background_box=box).slot_probs[0]
             probs = torch.where(found[0][:, None], segment, prediction.slot_probs.flatten(1).T)
             truth = view.target.instance.numpy().reshape(view.height, view.width)
