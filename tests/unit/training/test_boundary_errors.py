@@ -1,16 +1,10 @@
 """tools/boundary_errors.py on hand-made label images."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 
-_PATH = Path(__file__).resolve().parents[3] / "tools" / "boundary_errors.py"
-_SPEC = importlib.util.spec_from_file_location("boundary_errors", _PATH)
-boundary_errors = importlib.util.module_from_spec(_SPEC)
-sys.modules["boundary_errors"] = boundary_errors  # dataclasses look their module up there
-_SPEC.loader.exec_module(boundary_errors)
+from tool_modules import load_tool  # tests/unit/training/
+
+boundary_errors = load_tool("boundary_errors")
 
 
 def _two_touching_objects() -> np.ndarray:

@@ -1,18 +1,13 @@
 """tools/compare_renders.py: the figure row and the view argument, on hand-made arrays."""
 
 import argparse
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-_PATH = Path(__file__).resolve().parents[3] / "tools" / "compare_renders.py"
-_SPEC = importlib.util.spec_from_file_location("compare_renders", _PATH)
-compare_renders = importlib.util.module_from_spec(_SPEC)
-sys.modules["compare_renders"] = compare_renders
-_SPEC.loader.exec_module(compare_renders)
+from tool_modules import load_tool  # tests/unit/training/
+
+compare_renders = load_tool("compare_renders")
 
 
 def test_a_row_shows_image_render_error_and_depth_side_by_side():

@@ -1,15 +1,12 @@
 """tools/compare_reports.py: paired per-scene comparison of two eval reports, worked by hand."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
-_PATH = Path(__file__).resolve().parents[3] / "tools" / "compare_reports.py"
-_SPEC = importlib.util.spec_from_file_location("compare_reports", _PATH)
-compare = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(compare)
+from tool_modules import load_tool  # tests/unit/training/
+
+compare = load_tool("compare_reports")
 
 
 def _report(scenes: dict[str, list]) -> dict:

@@ -1,10 +1,7 @@
 """tools/eval_breakdown.py: image facts on hand-made instance images, and grouping a report's
 scores on a real generated data set."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,11 +15,9 @@ from slotlifter_node.data.format import (
     scene_dir,
 )
 
-_PATH = Path(__file__).resolve().parents[3] / "tools" / "eval_breakdown.py"
-_SPEC = importlib.util.spec_from_file_location("eval_breakdown", _PATH)
-breakdown = importlib.util.module_from_spec(_SPEC)
-sys.modules["eval_breakdown"] = breakdown  # dataclasses look their module up there
-_SPEC.loader.exec_module(breakdown)
+from tool_modules import load_tool  # tests/unit/training/
+
+breakdown = load_tool("eval_breakdown")
 
 
 def test_image_facts_counts_objects_touching_and_areas():

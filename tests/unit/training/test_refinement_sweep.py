@@ -1,18 +1,12 @@
 """tools/refinement_sweep.py: how a --variant's settings are read."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 
-_PATH = Path(__file__).resolve().parents[3] / "tools" / "refinement_sweep.py"
-_SPEC = importlib.util.spec_from_file_location("refinement_sweep", _PATH)
-refinement_sweep = importlib.util.module_from_spec(_SPEC)
-sys.modules["refinement_sweep"] = refinement_sweep  # dataclasses look their module up there
-_SPEC.loader.exec_module(refinement_sweep)
+from tool_modules import load_tool  # tests/unit/training/
+
+refinement_sweep = load_tool("refinement_sweep")
 
 
 def test_a_variant_sets_its_fields_with_their_types_and_keeps_the_other_defaults():
