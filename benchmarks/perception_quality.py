@@ -16,7 +16,7 @@ Writes `benchmarks/results/perception_quality.md` (with the command that made it
     python benchmarks/perception_quality.py --screen --checkpoint CANDIDATE.pt
 
 scores only the three SlotLifter modes a new checkpoint changes most (default, slots only, RGB
-only) on the same held-out scenes, the same rows as the full run's: a checkpoint's screen before
+only), and the first two with the masks read at the measured surface, on the same held-out scenes, the same rows as the full run's: a checkpoint's screen before
 the full run (12 scenes in 75 s here, one thread beside a second screen, against 17 min for the
 full run at two threads; 100 scenes in about 10 min).
 """
@@ -49,6 +49,7 @@ from slotlifter_node.perception.baseline import BaselineConfig, ClusteringBaseli
 from slotlifter_node.perception.clouds import points_from_z_depth, voxel_groups
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.rendering import SurfaceSampling
+from slotlifter_node.perception.surface_masks import SurfaceMasks
 from slotlifter_node.precision import native_bfloat16
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_sim.live import LiveRigConfig, LiveSimRig
@@ -123,9 +124,12 @@ def compared_methods(model, preset, config: PerceptionConfig, rig: Rig, args) ->
     checkpoint changes most, on the held-out scenes only."""
     slots_only = dataclasses.replace(config, depth_segments=False)
     rgb_only = dataclasses.replace(config, use_measured_depth=False)
+    # the masks read at the measured surface (`perception.surface_masks`), which need depth
+    at_surface = {f"{name}, masks at the measured surface": dataclasses.replace(variant, surface_masks=SurfaceMasks())
+                  for name, variant in (("SlotLifter", config), (SLOTS_ONLY, slots_only))}
     if args.screen:
         return {}, {name: lambda variant=variant: Perception(model, preset, variant, rig)
-                    for name, variant in (("SlotLifter", config), (SLOTS_ONLY, slots_only), (RGB_ONLY, rgb_only))}
+                    for name, variant in (("SlotLifter", config), (SLOTS_ONLY, slots_only), (RGB_ONLY, rgb_only), *at_surface.items())}
     # the reference: every pixel, all the model's samples, float32 (the pipeline's default before the table skip)
     reference = dataclasses.replace(config, surface_sampling=None, precision="float32")
     whole_rays = dataclasses.replace(config, surface_sampling=SurfaceSampling(background_skip=args.background_skip))
@@ -144,6 +148,8 @@ def compared_methods(model, preset, config: PerceptionConfig, rig: Rig, args) ->
     for name, variant in {"SlotLifter": config, SLOTS_ONLY: slots_only, RGB_ONLY: rgb_only}.items():
         refined = dataclasses.replace(variant, mask_refinement=MaskRefinement())
         quality_only[f"{name}, refined masks"] = lambda refined=refined: Perception(model, preset, refined, rig)
+    for name, variant in at_surface.items():
+        quality_only[name] = lambda variant=variant: Perception(model, preset, variant, rig)
     return methods, quality_only
 
 
@@ -444,7 +450,7 @@ def format_report(args, trained: bool, quality, live, latency) -> str:
         "clouds come from the model's rendered depth. SlotLifter renders with the table skip and 8 fine points per ray by",
         "default; \"whole rays\" spends all the model's samples on every ray the skip leaves. The \"refined masks\" rows snap",
         "each camera's native-resolution labels to its image's colour edges (`mask_refinement`, off by default).",
-        *(["**Screen** (`--screen`): the default, slots-only and RGB-only rows alone; no baseline, live sequence or latency."]
+        *(["**Screen** (`--screen`): the default, slots-only and RGB-only rows, the first two also with masks at the measured surface; no baseline, live sequence or latency."]
           if args.screen else []),
         "",
         *quality_table(quality),

@@ -1,19 +1,22 @@
-"""Score settings of the mask refinement against each other on the same renders.
+"""Score settings of the mask refinement, or of the masks at the measured surface, on the same renders.
 
 `slotlifter eval --refine-masks` renders every view of a scene and refines once; choosing the
 refinement's settings that way renders every scene again per setting. This renders each scene once
 (its slot probabilities and depth, no colour; kept in `--cache`), then scores the source views'
-refined masks and the novel views' masks carried over from them for each setting. Select settings
-on val scenes, never test.
+refined masks and the novel views' masks carried over from them for each `--variant`, and the
+masks read at the measured surface (`slotlifter eval --surface-masks`, no refinement) for each
+`--surface` setting, which renders only those segments again. Select settings on val scenes, never test.
 
     python tools/refinement_sweep.py --checkpoint models/slotlifter-tabletop.pt --data data/tabletop-64 \\
         --split val --scenes 10:40 --points-per-ray 64 --cache runs/sweep-cache \\
-        --variant rendered measured_surfaces=False --variant tol0.01 surface_tolerance=0.01 --true-depth
+        --variant rendered measured_surfaces=False --variant tol0.01 surface_tolerance=0.01 --true-depth \\
+        --surface defaults --surface narrow half_width=0.02 box_floor=-0.3733
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -23,11 +26,15 @@ from tqdm import tqdm
 
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import FullView, SceneRayDataset, open_scenes
-from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
+from slotlifter_node.perception.mask_refinement import MaskRefinement, SurfaceSearch, refine_probabilities
+from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
-from slotlifter_node.training.evaluate import ViewPrediction, refined_from_sources, render_view
+from slotlifter_node.training.evaluate import ViewPrediction, at_measured_surface, measured_distance, refined_from_sources, render_view
 from slotlifter_node.types import SourceViews
+
+
+TABLE_HEAD = "| setting | FG-ARI | ARI | mIoU | NV-FG-ARI | NV-ARI | NV-mIoU |\n| --- | --- | --- | --- | --- | --- | --- |"
 
 
 @dataclass(frozen=True)
@@ -40,12 +47,7 @@ class Rendered:
     novel: list[tuple[FullView, ViewPrediction]]
 
 
-def render_scenes(args) -> list[Rendered]:
-    configure_cpu_runtime()
-    model, preset, _ = load_checkpoint(args.checkpoint, map_location="cpu")
-    model.eval()
-    if args.points_per_ray is not None:
-        model = model.with_points_per_ray(args.points_per_ray)
+def render_scenes(args, model, preset) -> list[Rendered]:
     dataset = SceneRayDataset(open_scenes(args.data, args.split, num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
     start, stop = (int(part) for part in args.scenes.split(":"))
     scenes = []
@@ -106,23 +108,55 @@ def score_variant(scene: Rendered, refinement: MaskRefinement | None, true_depth
     return source_scores, _scores([(_truth(v), p.refined_segmentation) for v, p in novel])
 
 
-def parse_variant(items: list[str]) -> tuple[str, MaskRefinement]:
-    """["NAME", "field=value", ...] -> (NAME, MaskRefinement with those fields set)."""
+class SurfaceScorer:
+    """Scores the masks read at the measured surface; keeps each scene's encoding and measured
+    distances (they do not depend on the segment's width, samples or box)."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self._encodings: dict[int, object] = {}
+        self._distances: dict[tuple[int, str, SurfaceSearch], tuple] = {}
+
+    @torch.no_grad()
+    def score(self, index: int, scene: Rendered, renderer: SurfaceRenderer) -> tuple[tuple, tuple]:
+        """(source scores, novel scores) of scene `index`, as `score_variant`."""
+        search = renderer.masks.search
+        if index not in self._encodings:
+            self._encodings[index] = self.model.encode_scene(scene.source)
+        encoding = self._encodings[index]
+
+        def segmentation(view: FullView, prediction: ViewPrediction) -> np.ndarray:
+            key = (index, view.name, search)
+            if key not in self._distances:
+                self._distances[key] = measured_distance(view, prediction, scene.source, search)
+            return at_measured_surface(renderer, encoding, view, prediction, *self._distances[key], 4096).segmentation
+
+        return tuple(_scores([(_truth(v), segmentation(v, p)) for v, p in part]) for part in (scene.sources, scene.novel))
+
+
+def parse_settings(cls, option: str, items: list[str]):
+    """["NAME", "field=value", ...] -> (NAME, `cls` with those fields set; "None" sets None)."""
     name, *settings = items
-    types = {f.name: f.type for f in fields(MaskRefinement)}
+    types = {f.name: f.type for f in fields(cls)}
     overrides = {}
     for setting in settings:
         key, _, value = setting.partition("=")
         if key not in types:
-            raise SystemExit(f"--variant {name}: MaskRefinement has no field {key!r} (fields: {', '.join(types)})")
-        overrides[key] = value == "True" if types[key] in ("bool", bool) else type(getattr(MaskRefinement(), key))(value)
-    return name, MaskRefinement(**overrides)
+            raise SystemExit(f"{option} {name}: {cls.__name__} has no field {key!r} (fields: {', '.join(types)})")
+        default = getattr(cls(), key)
+        if value == "None":
+            overrides[key] = None
+        elif isinstance(default, bool):
+            overrides[key] = value == "True"
+        else:
+            overrides[key] = float(value) if default is None else type(default)(value)
+    return name, cls(**overrides)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", required=True, type=Path)
-    parser.add_argument("--data", required=True, type=Path)
+    parser.add_argument("--checkpoint", type=Path)
+    parser.add_argument("--data", type=Path)
     parser.add_argument("--split", default="val", choices=("train", "val", "test"))
     parser.add_argument("--scenes", default="0:10", help="START:STOP of the split (default: %(default)s)")
     parser.add_argument("--points-per-ray", type=int, default=None)
@@ -130,19 +164,54 @@ def main() -> None:
     parser.add_argument("--variant", nargs="+", action="append", default=[], metavar="NAME [FIELD=VALUE ...]",
                         help="a MaskRefinement setting to score besides the defaults (repeatable)")
     parser.add_argument("--true-depth", action="store_true", help="also score the defaults from the novel views' true depth")
+    parser.add_argument("--surface", nargs="+", action="append", default=[], metavar="NAME [FIELD=VALUE ...]",
+                        help="a SurfaceMasks setting whose masks at the measured surface to score (repeatable)")
+    parser.add_argument("--scores-out", type=Path, default=None, help="JSON file for every setting's per-scene scores")
+    parser.add_argument("--combine", nargs="+", type=Path, default=None, metavar="SCORES",
+                        help="print the table over the scenes of these --scores-out files instead (no other option is read)")
     args = parser.parse_args()
+    if args.combine:
+        return print_combined(args.combine)
+    if args.checkpoint is None or args.data is None:
+        parser.error("--checkpoint and --data are needed (unless --combine)")
     variants = [("own masks", None, False), ("defaults", MaskRefinement(), False)]
-    variants += [(*parse_variant(items), False) for items in args.variant]
+    variants += [(*parse_settings(MaskRefinement, "--variant", items), False) for items in args.variant]
     if args.true_depth:
         variants.append(("defaults, from the true depth", MaskRefinement(), True))
-    scenes = render_scenes(args)
+    surfaces = [parse_settings(SurfaceMasks, "--surface", items) for items in args.surface]
+    configure_cpu_runtime()
+    model, preset, _ = load_checkpoint(args.checkpoint, map_location="cpu")
+    model.eval()
+    if args.points_per_ray is not None:
+        model = model.with_points_per_ray(args.points_per_ray)
+    scenes = render_scenes(args, model, preset)
     print(f"{args.split} scenes {args.scenes} ({len(scenes)}), {args.checkpoint}\n")
-    print("| setting | FG-ARI | ARI | mIoU | NV-FG-ARI | NV-ARI | NV-mIoU |\n| --- | --- | --- | --- | --- | --- | --- |")
-    for name, refinement, true_depth in variants:
-        per_scene = [score_variant(scene, refinement, true_depth) for scene in scenes]
-        row = [metrics.scene_average([s[role][m] for s in per_scene]) for role in (0, 1) for m in range(3)]
-        print(f"| {name} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in row) + " |")
+    print(TABLE_HEAD)
+    rows = [(name, lambda i, scene, r=refinement, t=true_depth: score_variant(scene, r, t)) for name, refinement, true_depth in variants]
+    scorer = SurfaceScorer(model)
+    renderers = [(name, SurfaceRenderer.of(model, preset.train, masks)) for name, masks in surfaces]
+    rows += [(f"at the measured surface: {name}", lambda i, scene, r=renderer: scorer.score(i, scene, r)) for name, renderer in renderers]
+    scored = {}
+    for name, score in rows:
+        scored[name] = [score(i, scene) for i, scene in enumerate(tqdm(scenes, desc=name, unit="scene", leave=False))]
+        print_row(name, scored[name])
+        if args.scores_out is not None:
+            args.scores_out.write_text(json.dumps(scored))
 
+
+def print_row(name: str, per_scene: list) -> None:
+    """One table row: the scene averages of per-scene (source, novel) (FG-ARI, ARI, mIoU) lists."""
+    row = [metrics.scene_average([s[role][m] for s in per_scene]) for role in (0, 1) for m in range(3)]
+    print(f"| {name} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in row) + " |", flush=True)
+
+
+def print_combined(paths: list[Path]) -> None:
+    """The table over the scenes of several `--scores-out` files (sweeps of other scene ranges)."""
+    parts = [json.loads(path.read_text()) for path in paths]
+    print(f"{sum(len(next(iter(part.values()))) for part in parts)} scenes of {', '.join(map(str, paths))}\n")
+    print(TABLE_HEAD)
+    for name in parts[0]:
+        print_row(name, [scene for part in parts for scene in part[name]])
 
 if __name__ == "__main__":
     main()

@@ -12,6 +12,7 @@
     fine_points: 8  # samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass [0, 256]
     depth_segments: true  # where every camera sends depth: objects are its connected surfaces above the table, divided among the slots
     refine_masks: false  # snap each camera's slot masks to its image's colour edges (helps where masks come from the slots, not depth)
+    surface_masks: false  # where a camera sends depth: read its slot masks on a short segment around the measured surface, not along whole rays
     image_topic: '{camera}/image_raw'  # input image topic template (sensor_msgs/Image)
     camera_info_topic: '{camera}/camera_info'  # input CameraInfo topic template; overrides the rig's intrinsics
     depth_topic: ''  # input depth topic template (sensor_msgs/Image 16UC1 mm or 32FC1 m, registered to the colour image); empty = none

@@ -24,6 +24,12 @@ def add_parser(subparsers) -> None:
         "depth where they have none) (refined_* metrics)",
     )
     parser.add_argument(
+        "--surface-masks", action="store_true",
+        help="read every view's slot probabilities on a short segment around the surface the source views' measured depth "
+        "puts along its rays, inside the training's locality box, instead of along the whole ray (needs depth; "
+        "before any --refine-masks)",
+    )
+    parser.add_argument(
         "--points-per-ray", type=int, default=None,
         help="samples per ray when rendering (default: the checkpoint's own; the model card says which its numbers used)",
     )
@@ -41,6 +47,7 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from slotlifter_node.perception.mask_refinement import MaskRefinement
+    from slotlifter_node.perception.surface_masks import SurfaceMasks
     from slotlifter_node.training.evaluate import EvalOptions, evaluate
 
     render = None
@@ -60,6 +67,7 @@ def run(args) -> int:
         chunk_size=args.chunk_size,
         refinement=MaskRefinement() if args.refine_masks else None,
         points_per_ray=args.points_per_ray,
+        surface_masks=SurfaceMasks() if args.surface_masks else None,
         source_colour=args.source_colour,
         resume=args.resume,
     )

@@ -44,6 +44,7 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
 
     from slotlifter_node.perception.mask_refinement import MaskRefinement
     from slotlifter_node.perception.pipeline import Perception, PerceptionConfig
+    from slotlifter_node.perception.surface_masks import SurfaceMasks
     from slotlifter_node.training.checkpoint import CheckpointError, load_checkpoint
 
     checkpoint = Path(params.checkpoint)
@@ -59,7 +60,8 @@ def load_pipeline(params: NodeParams, rig: Rig) -> "Perception":
     except CheckpointError as error:
         raise NodeSetupError(f"parameter 'checkpoint': {error}") from None
     config = PerceptionConfig(precision=params.precision, use_measured_depth=params.use_measured_depth, depth_segments=params.depth_segments,
-                              mask_refinement=MaskRefinement() if params.refine_masks else None)
+                              mask_refinement=MaskRefinement() if params.refine_masks else None,
+                              surface_masks=SurfaceMasks() if params.surface_masks else None)
     config = dataclasses.replace(config, surface_sampling=dataclasses.replace(config.surface_sampling, fine_points=params.fine_points or None))
     if params.render_size:
         config = dataclasses.replace(config, render_size=(params.render_size,) * 2)

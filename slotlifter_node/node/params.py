@@ -47,6 +47,7 @@ class NodeParams:
     fine_points: int = param(8, "samples per ray of the second render pass, near the coarse surfaces; 0 = whole rays, as one pass", low=0, high=256)
     depth_segments: bool = param(True, "where every camera sends depth: objects are its connected surfaces above the table, divided among the slots")
     refine_masks: bool = param(False, "snap each camera's slot masks to its image's colour edges (helps where masks come from the slots, not depth)")
+    surface_masks: bool = param(False, "where a camera sends depth: read its slot masks on a short segment around the measured surface, not along whole rays")
     # topics (relative names; `{camera}` = camera name)
     image_topic: str = param("{camera}/image_raw", "input image topic template (sensor_msgs/Image)")
     camera_info_topic: str = param("{camera}/camera_info", "input CameraInfo topic template; overrides the rig's intrinsics")

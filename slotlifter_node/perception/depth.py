@@ -45,17 +45,31 @@ def measure(view: PreparedView, depth: np.ndarray) -> MeasuredDepth:
     return MeasuredDepth(camera, points, valid, colors)
 
 
-def pinhole_depth(view: PreparedView, depth: np.ndarray) -> np.ndarray:
+def pinhole_depth(view: PreparedView, depth: np.ndarray, grid: Camera | None = None) -> np.ndarray:
     """The camera's depth image (any size, NaN or 0 = none) on the grid of the model's input view
-    `view.pinhole`, each pixel taking the depth pixel its ray falls in: (H, W) metres, NaN = none.
-    For models that read depth (`ModelConfig.reads_measured_depth`)."""
+    `view.pinhole` (or of `grid`, that view at another size), each pixel taking the depth pixel
+    its ray falls in: (H, W) metres, NaN = none. For models that read depth
+    (`ModelConfig.reads_measured_depth`)."""
+    grid = view.pinhole if grid is None else grid
     camera = view.native.resized(depth.shape[1], depth.shape[0])
-    origins, directions = view.pinhole.pixel_rays()
+    origins, directions = grid.pixel_rays()
     pixels, _ = camera.project(origins + directions)
     cols = np.clip(np.floor(pixels[:, 0]).astype(int), 0, camera.width - 1)
     rows = np.clip(np.floor(pixels[:, 1]).astype(int), 0, camera.height - 1)
     sampled = depth[rows, cols].astype(np.float32)
-    return np.where(sampled > 0, sampled, np.nan).reshape(view.pinhole.height, view.pinhole.width)
+    return np.where(sampled > 0, sampled, np.nan).reshape(grid.height, grid.width)
+
+
+def measured_ray_distance(view: PreparedView, depth: np.ndarray, grid: Camera) -> np.ndarray:
+    """(h, w) metres from the camera along each pixel ray of `grid` (the view's pinhole camera at
+    some size, e.g. a render camera) to the surface the depth image measured; NaN = none."""
+    return pinhole_depth(view, depth, grid) / axis_cosines(grid).reshape(grid.height, grid.width)
+
+
+def axis_cosines(camera: Camera) -> np.ndarray:
+    """(h*w,) cosine between each pixel's ray and the optical axis (distance * cosine = z-depth)."""
+    _, directions = camera.pixel_rays()
+    return directions @ camera.cam_to_world[:3, 2]
 
 
 def nearest_resized(image: np.ndarray, height: int, width: int) -> np.ndarray:

@@ -29,6 +29,30 @@ from slotlifter_node.types import SourceViews
 
 
 @dataclass(frozen=True)
+class SurfaceSearch:
+    """How `measured_surface_distance` looks for the measured surface along a ray (model units).
+    Chosen on val scenes 10-39 (64 samples per ray, the session 33 file, `tools/refinement_sweep.py`,
+    session 34 of the model card), scored by the NV-FG-ARI of the masks carried over to it."""
+
+    window: float = 0.8
+    """Along the ray either side of the rendered distance searched (0.4: NV-FG-ARI 0.839, against 0.841)."""
+    tolerance: float = 0.015
+    """Of z-depth: a point lies on a view's measured surface within this of it (0.01 / 0.02: NV-FG-ARI
+    0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here)."""
+    step: float = 0.01
+    """Between the points searched along the ray (below the tolerance, so that no surface falls
+    between two of them)."""
+    free_space_margin: float = 0.05
+    """A point some view measured more than this in front of its surface is empty
+    (`model.measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
+
+    def __post_init__(self) -> None:
+        for name in ("window", "tolerance", "step", "free_space_margin"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
 class MaskRefinement:
     """Settings of the mean-field pass; pixel units are those of the image refined.
 
@@ -61,19 +85,11 @@ class MaskRefinement:
     33 file (`tools/refinement_sweep.py`, session 34 of the model card): NV-FG-ARI 0.800 unrefined,
     0.792 through the rendered depth, 0.841 through the measured surface; 0.841 too when the search
     starts from the true depth instead of the rendered one."""
-    surface_window: float = 0.8
-    """Model units along the ray either side of the rendered distance searched for the measured
-    surface (0.4: NV-FG-ARI 0.839, val 10-39)."""
-    surface_tolerance: float = 0.015
-    """Model units of z-depth: a point lies on a view's measured surface within this of it
-    (0.01 / 0.02: NV-FG-ARI 0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here; val 10-39)."""
-    surface_step: float = 0.01
-    """Model units between the points searched along the ray (below the tolerance, so that no
-    surface falls between two of them)."""
-    free_space_margin: float = 0.05
-    """Model units: a point some view measured more than this in front of its surface is empty
-    (`model.measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838,
-    val 10-39)."""
+    surface_window: float = SurfaceSearch.window
+    surface_tolerance: float = SurfaceSearch.tolerance
+    surface_step: float = SurfaceSearch.step
+    free_space_margin: float = SurfaceSearch.free_space_margin
+    """`surface_search`'s settings."""
 
     def __post_init__(self) -> None:
         for name in ("position_sigma", "colour_sigma", "weight", "source_tolerance", "surface_window", "surface_tolerance", "surface_step", "free_space_margin"):
@@ -81,6 +97,10 @@ class MaskRefinement:
                 raise ValueError(f"MaskRefinement.{name} must be positive, got {getattr(self, name)}")
         if self.iterations < 1:
             raise ValueError(f"MaskRefinement.iterations must be at least 1, got {self.iterations}")
+
+    @property
+    def surface_search(self) -> SurfaceSearch:
+        return SurfaceSearch(self.surface_window, self.surface_tolerance, self.surface_step, self.free_space_margin)
 
     @property
     def radius(self) -> int:
@@ -127,13 +147,13 @@ def _shifted(padded: Tensor, radius: int, dy: int, dx: int) -> Tensor:
 
 
 def measured_surface_distance(
-    origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, refinement: MaskRefinement, chunk_size: int = 4096
+    origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, search: SurfaceSearch, chunk_size: int = 4096
 ) -> tuple[Tensor, Tensor]:
     """Where the source views' measured depth puts the surface along rays.
 
     origins, directions [B, N, 3] model units (unit directions); rendered [B, N] the distance the
-    model rendered along each ray. Searches `refinement.surface_window` either side of it in steps
-    of `surface_step` for the nearest point that lies on some view's measured surface and that
+    model rendered along each ray. Searches `search.window` either side of it in steps
+    of `search.step` for the nearest point that lies on some view's measured surface and that
     no view measured as empty. Returns distance [B, N] (the rendered one where nothing is found)
     and found [B, N] bool. Why: at an object's silhouette the rendered depth falls between the
     object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
@@ -141,14 +161,14 @@ def measured_surface_distance(
     """
     if origins.shape[1] > chunk_size:
         parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
-                                           source, refinement, chunk_size) for i in range(0, origins.shape[1], chunk_size)]
+                                           source, search, chunk_size) for i in range(0, origins.shape[1], chunk_size)]
         return torch.cat([distance for distance, _ in parts], dim=1), torch.cat([found for _, found in parts], dim=1)
-    window, step = refinement.surface_window, refinement.surface_step
+    window, step = search.window, search.step
     offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
     distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
     points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
-    on_surface = _on_measured_surface(points, source, refinement.surface_tolerance)[1].any(dim=1)
-    candidate = (on_surface & ~measured_free_space(points, source, refinement.free_space_margin)).unflatten(1, distances.shape[1:])
+    on_surface = _on_measured_surface(points, source, search.tolerance)[1].any(dim=1)
+    candidate = (on_surface & ~measured_free_space(points, source, search.free_space_margin)).unflatten(1, distances.shape[1:])
     found = candidate.any(dim=-1)
     nearest = distances.gather(-1, candidate.to(torch.uint8).argmax(dim=-1, keepdim=True))[..., 0]
     return torch.where(found, nearest, rendered), found

@@ -35,7 +35,7 @@ from slotlifter_node.perception.clouds import (
     points_along_rays,
     voxel_groups,
 )
-from slotlifter_node.perception.depth import MeasuredDepth, measure, nearest_resized, pinhole_depth
+from slotlifter_node.perception.depth import MeasuredDepth, measure, measured_ray_distance, nearest_resized, pinhole_depth
 from slotlifter_node.perception.inputs import PerceptionInputError, PreparedView, prepare_view, validate_frame_set
 from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
 from slotlifter_node.perception.masks import label_probabilities, native_label_probabilities
@@ -46,7 +46,9 @@ from slotlifter_node.perception.rendering import (
     batch_tensor,
     render_views,
     render_views_surface_guided,
+    with_slots_at_surfaces,
 )
+from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.perception.segments import MeasuredSlots, Segment, SegmentConfig, depth_segments
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
@@ -126,6 +128,15 @@ class PerceptionConfig:
     (benchmarks/results/bench_mask_refinement.md). Refining the render-resolution probabilities
     instead, clouds included, cost F@1cm (0.919 -> 0.899 with depth segments, 0.564 -> 0.512 from
     RGB alone; session 12 of the model card)."""
+    surface_masks: SurfaceMasks | None = None
+    """Where a camera delivers depth, read its pixels' slot probabilities on a short segment
+    around the surface it measured, inside the training's locality box, instead of along the
+    whole ray (`perception.surface_masks`; before `mask_refinement`). None (the default): as
+    rendered. Off: it raises the model's own FG-ARI where whole rays are rendered (`slotlifter eval
+    --surface-masks`, session 35 of the model card), but the pipeline's default already renders
+    short segments near the surfaces (`surface_sampling`) and takes the table plane out, and on 24
+    held-out scenes it lowered the default's F@1cm 0.889 -> 0.882 and mask IoU 0.851 -> 0.848, slots
+    only 0.778 -> 0.772 and 0.684 -> 0.662 (`benchmarks/perception_quality.py --screen --scenes 24`)."""
     cloud: CloudConfig = field(default_factory=CloudConfig)
     segments: SegmentConfig = field(default_factory=SegmentConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
@@ -161,6 +172,7 @@ class Perception:
         self._device = next(model.parameters()).device
         self.compute_dtype = compute_dtype(config.precision, self._device)
         self._fine_model = _fine_pass_model(model, config.surface_sampling)
+        self._surface = None if config.surface_masks is None else SurfaceRenderer.of(self.model, preset.train, config.surface_masks)
         # a single-view lifting layer has no way to combine cameras
         self.max_views = 1 if preset.model.lifting.view_aggregation == "single" else None
 
@@ -192,6 +204,9 @@ class Perception:
         render_cameras = [view.pinhole.resized(render_width, render_height) for view in views]
         with autocast(self._device, self.compute_dtype):
             renders = self._render(encoding, render_cameras)
+            if self._surface is not None:
+                distances = [self._measured_distance(view, frame_set, camera) for view, camera in zip(views, render_cameras)]
+                renders = with_slots_at_surfaces(self._surface, encoding, renders, distances, self.scene_box, self.config.chunk_size)
         rendered = time.perf_counter()
 
         objects, background, labels = self._postprocess(views, renders, frame_set)
@@ -287,6 +302,12 @@ class Perception:
             Segment(slot, _slot_cloud(slot, evidence), _native_masks(slot, evidence), _slot_confidence(slot, evidence))
             for slot in map(int, np.flatnonzero(eligible[1:]) + 1)
         ]
+
+    def _measured_distance(self, view: PreparedView, frame_set: FrameSet, camera) -> np.ndarray | None:
+        """(h, w) metres along `camera`'s (the view's render camera) rays to the surface its depth
+        image measured, NaN = none; None without depth (or `use_measured_depth` off)."""
+        depth = frame_set.frames[view.name].depth
+        return measured_ray_distance(view, depth, camera) if depth is not None and self.config.use_measured_depth else None
 
     def _measured(self, view: PreparedView, frame_set: FrameSet) -> MeasuredDepth | None:
         depth = frame_set.frames[view.name].depth

@@ -12,7 +12,7 @@ decoder's along-ray attention and convolution then see another ray than in train
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -20,6 +20,8 @@ import torch
 
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.scene_box import SceneBox
+from slotlifter_node.perception.depth import axis_cosines
+from slotlifter_node.perception.surface_masks import SurfaceRenderer
 from slotlifter_node.types import Rays, SceneEncoding
 
 
@@ -140,6 +142,28 @@ def render_views_surface_guided(
     return _split_per_camera(cameras, scene_box.distance_to_world(surface), opacity, slot_probs)
 
 
+@torch.inference_mode()
+def with_slots_at_surfaces(
+    renderer: SurfaceRenderer, encoding: SceneEncoding, renders: list[ViewRender], distances: list[np.ndarray | None], scene_box: SceneBox, chunk_size: int
+) -> list[ViewRender]:
+    """`renders` with their slot probabilities read on the segment around the surface each camera
+    measured (`perception.surface_masks`). distances: per render, (h, w) metres along each pixel's
+    ray to that surface (NaN = none; `depth.measured_ray_distance`), None for a camera without depth."""
+    updated = []
+    for render, distance in zip(renders, distances):
+        if distance is not None:
+            origins, directions = render.camera.pixel_rays()
+            distance = distance.reshape(-1)
+            own = render.slot_probs.reshape(len(distance), -1)
+            probs = renderer.slot_probabilities(
+                encoding, *(torch.as_tensor(a, dtype=torch.float32) for a in (scene_box.points_to_model(origins), directions, scene_box.distance_to_model(distance))),
+                torch.as_tensor(np.isfinite(distance)), torch.as_tensor(own), chunk_size,
+            )
+            render = replace(render, slot_probs=probs.float().numpy().reshape(render.slot_probs.shape))
+        updated.append(render)
+    return updated
+
+
 def _coarse_size(size: int, sampling: SurfaceSampling) -> int:
     """Pixels across the coarse pass for `size` pixels across the full resolution."""
     return min(size, max(size // sampling.coarse_factor, sampling.min_coarse_size))
@@ -179,18 +203,12 @@ def _upsampled(coarse_view: tuple[np.ndarray, ...], coarse_camera: Camera, camer
     size = (camera.width, camera.height)
     surface, opacity, slot_probs = coarse_view
     with np.errstate(divide="ignore"):
-        inverse_z = 1.0 / (surface * _axis_cosines(coarse_camera).reshape(surface.shape))
+        inverse_z = 1.0 / (surface * axis_cosines(coarse_camera).reshape(surface.shape))
     inverse_z = cv2.resize(inverse_z.astype(np.float32), size, interpolation=cv2.INTER_LINEAR).reshape(-1)
     with np.errstate(divide="ignore"):
-        fine_surface = 1.0 / (inverse_z * _axis_cosines(camera))
+        fine_surface = 1.0 / (inverse_z * axis_cosines(camera))
     resized = [cv2.resize(array.astype(np.float32), size, interpolation=cv2.INTER_LINEAR) for array in (opacity, slot_probs)]
     return (fine_surface,) + tuple(array.reshape(camera.width * camera.height, *coarse.shape[2:]) for array, coarse in zip(resized, (opacity, slot_probs)))
-
-
-def _axis_cosines(camera: Camera) -> np.ndarray:
-    """(h*w,) cosine between each pixel's ray and the optical axis (distance * cosine = z-depth)."""
-    _, directions = camera.pixel_rays()
-    return directions @ camera.cam_to_world[:3, 2]
 
 
 def _fine_window(coarse: tuple[np.ndarray, np.ndarray], camera: Camera, sampling: SurfaceSampling) -> tuple[np.ndarray, np.ndarray]:

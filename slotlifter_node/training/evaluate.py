@@ -7,7 +7,10 @@ validation uses the same code on a few val scenes. With a `MaskRefinement`, the 
 also scored after snapping their slot probabilities to the camera image's edges (the refined_*
 metrics); novel views have no camera image, so theirs (refined_nv_*) multiply their own
 probabilities by the refined ones of the source views that see their surface (the one the rig's
-measured depth puts along their rays, where it has depth; otherwise the rendered one).
+measured depth puts along their rays, where it has depth; otherwise the rendered one). With
+`SurfaceMasks`, every view's slot probabilities are read on a short segment around its measured
+surface (`perception.surface_masks`) instead of along the whole ray, before any refinement; colour
+and depth stay those of the whole rays.
 """
 
 from __future__ import annotations
@@ -29,12 +32,14 @@ from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig, load_rig
 from slotlifter_node.perception.mask_refinement import (
     MaskRefinement,
+    SurfaceSearch,
     fuse_probabilities,
     measured_surface_distance,
     probabilities_seen_from_sources,
     probabilities_seen_on_measured_surfaces,
     refine_probabilities,
 )
+from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.training.visualize import colour_labels, panel, save_png
@@ -126,17 +131,40 @@ def render_view(
     rays = view.target.rays(near, far).to(encoding.slots.device)
     output = model.render_rays(encoding, rays, chunk_size=chunk_size, with_colour=with_colour)
     shape = (view.height, view.width)
-    slot_probs = output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1)  # [K, H, W]
-    refined = None
-    if refinement is not None:
-        image = view.target.rgb.reshape(*shape, 3).permute(2, 0, 1)[None].to(slot_probs.device)
-        refined = refine_probabilities(slot_probs[None], image, refinement)[0].cpu()
-    return ViewPrediction(
+    prediction = ViewPrediction(
         rgb=None if output.rgb is None else output.rgb[0].float().cpu().numpy().reshape(*shape, 3),
         depth=output.depth[0].float().cpu().numpy().reshape(shape),
-        slot_probs=slot_probs.cpu(),
-        refined_probs=refined,
+        slot_probs=output.slot_probs[0].float().reshape(*shape, -1).permute(2, 0, 1).cpu(),  # [K, H, W]
     )
+    return prediction if refinement is None else refined_with_image(view, prediction, refinement)
+
+
+def refined_with_image(view: FullView, prediction: ViewPrediction, refinement: MaskRefinement) -> ViewPrediction:
+    """`prediction` of a view a camera took, with its slot probabilities refined with that camera's image."""
+    image = view.target.rgb.reshape(view.height, view.width, 3).permute(2, 0, 1)[None]
+    return replace(prediction, refined_probs=refine_probabilities(prediction.slot_probs[None], image, refinement)[0])
+
+
+def measured_distance(view: FullView, prediction: ViewPrediction, source: SourceViews, search: SurfaceSearch) -> tuple[Tensor, Tensor]:
+    """Distance [H*W] along `view`'s rays to the measured surface (model units) and found [H*W]
+    bool: a source view's own depth image; for a novel view, the surface the depth images of
+    `source` (the encoded views, batch of one) put along its rays (`measured_surface_distance`
+    from its rendered depth, `prediction.depth`)."""
+    if view.role == "source":
+        return view.target.depth, view.target.depth.isfinite()
+    rendered = torch.from_numpy(prediction.depth).reshape(1, -1)
+    distance, found = measured_surface_distance(view.target.origins[None], view.target.directions[None], rendered, source, search)
+    return distance[0], found[0]
+
+
+def at_measured_surface(
+    renderer: SurfaceRenderer, encoding: SceneEncoding, view: FullView, prediction: ViewPrediction, distance: Tensor, found: Tensor, chunk_size: int
+) -> ViewPrediction:
+    """`prediction` with the slot probabilities `renderer` reads on the measured surface [H*W]
+    (`measured_distance`) where `found` [H*W], its own elsewhere."""
+    own = prediction.slot_probs.flatten(1).T  # [H*W, K]
+    probs = renderer.slot_probabilities(encoding, view.target.origins, view.target.directions, distance, found, own, chunk_size)
+    return replace(prediction, slot_probs=probs.T.reshape(prediction.slot_probs.shape))
 
 
 def refined_from_sources(
@@ -148,13 +176,13 @@ def refined_from_sources(
     measurements put along its rays (`measured_surface_distance`); otherwise the one it rendered."""
     shape = (view.height, view.width)
     origins, directions = view.target.origins[None], view.target.directions[None]  # [1, H*W, 3]
-    rendered = torch.from_numpy(prediction.depth).reshape(1, -1)
     probs = torch.stack([p.refined_probs for p in sources])[None]  # [1, V, K, H, W]
     if refinement.measured_surfaces and source.depth is not None:
-        distance, found = measured_surface_distance(origins, directions, rendered, source, refinement)
-        seen, seen_mask = probabilities_seen_on_measured_surfaces(origins + directions * distance[..., None], source, probs, refinement.surface_tolerance)
+        distance, found = measured_distance(view, prediction, source, refinement.surface_search)
+        seen, seen_mask = probabilities_seen_on_measured_surfaces(origins + directions * distance[None, :, None], source, probs, refinement.surface_tolerance)
         seen_mask = seen_mask & found
     else:
+        rendered = torch.from_numpy(prediction.depth).reshape(1, -1)
         distances = torch.stack([torch.from_numpy(p.depth) for p in sources])[None]  # [1, V, H, W]
         seen, seen_mask = probabilities_seen_from_sources(origins + directions * rendered[..., None], source, probs, distances, refinement.source_tolerance)
     own = prediction.slot_probs.flatten(1).T  # [H*W, K]
@@ -173,6 +201,7 @@ def score_scene(
     views_per_role: int | None = None,
     refinement: MaskRefinement | None = None,
     source_colour: bool = True,
+    surface: SurfaceRenderer | None = None,
 ) -> tuple[SceneScores, list[tuple[FullView, ViewPrediction]]]:
     """Scores of one scene and the renders they came from.
 
@@ -181,18 +210,28 @@ def score_scene(
         novel views, refined through the source views (refined_nv_*).
     source_colour: False renders the source views without colour (no score reads it; their
         `rgb` is None).
+    surface: every view's slot probabilities are read on the measured surface (`SurfaceMasks`;
+        the scene's source views need depth), before any refinement.
     """
     if refinement is not None and views_per_role is not None:
         raise ValueError("score_scene: refinement carries the source views' masks into the novel views, so it needs every source view (views_per_role None)")
     device = next(model.parameters()).device
     source = scene.source.batched()
+    if surface is not None and source.depth is None:
+        raise ValueError(f"score_scene: masks at the measured surface need the source views' depth; scene {scene.scene_id} has none")
     encoding = model.encode_scene(source.to(device))
     source_views = [view for view in scene.views if view.role == "source"][:views_per_role]
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
-    source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, refinement, source_colour))
-                   for view in source_views]
+    source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, with_colour=source_colour)) for view in source_views]
     novel_part = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
+    if surface is not None:
+        def on_surface(view: FullView, p: ViewPrediction) -> ViewPrediction:
+            return at_measured_surface(surface, encoding, view, p, *measured_distance(view, p, source, surface.masks.search), chunk_size)
+
+        source_part = [(view, on_surface(view, p)) for view, p in source_part]
+        novel_part = [(view, on_surface(view, p)) for view, p in novel_part]
     if refinement is not None:
+        source_part = [(view, refined_with_image(view, p, refinement)) for view, p in source_part]
         # the encoded views, which may be fewer than the scored ones (single-view presets)
         by_name = {view.name: p for view, p in source_part}
         sources = [by_name[name] for name in scene.source.names]
@@ -308,6 +347,8 @@ class EvalOptions:
     points_per_ray: int | None = None
     """Render with this many samples per ray instead of the checkpoint's own (None = its own).
     A render setting like chunk_size: the same weights, sampled more densely along each ray."""
+    surface_masks: SurfaceMasks | None = None
+    """Read every view's slot probabilities on the measured surface (`perception.surface_masks`)."""
     source_colour: bool = True
     """Render the source views' colour, which only their panel rows show (False: faster, most with
     `decoder.separate_appearance`, whose second decoder then renders the novel views alone)."""
@@ -334,6 +375,7 @@ class EvalReport:
     points_per_ray: int
     summary: MetricSummary
     scenes: tuple[SceneScores, ...]
+    surface_masks: SurfaceMasks | None = None
 
 
 def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport:
@@ -349,6 +391,7 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
     if options.points_per_ray is not None:
         model = model.with_points_per_ray(options.points_per_ray)
     dataset = _eval_dataset(options, preset, render)
+    surface = None if options.surface_masks is None else SurfaceRenderer.of(model, preset.train, options.surface_masks)
     count = len(dataset) if options.scenes is None else min(options.scenes, len(dataset))
 
     def report_of(scores: list[SceneScores]) -> EvalReport:
@@ -363,13 +406,14 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
             points_per_ray=model.config.num_points,
             summary=summarise(scores),
             scenes=tuple(scores),
+            surface_masks=options.surface_masks,
         )
 
     scores = _resumed_scores(options, report_of([]), dataset) if options.resume else []
     for index in tqdm(range(len(scores), count), desc=f"eval {options.split}", unit="scene", total=count, initial=min(len(scores), count)):
         scene_scores, rendered = score_scene(
             model, dataset.full_scene(index), dataset.near, dataset.far, chunk_size=options.chunk_size, refinement=options.refinement,
-            source_colour=options.source_colour,
+            source_colour=options.source_colour, surface=surface,
         )
         scores.append(scene_scores)
         if options.out is not None:
@@ -382,7 +426,7 @@ def evaluate(options: EvalOptions, render: Callable | None = None) -> EvalReport
     return report
 
 
-_RESUME_KEYS = ("checkpoint", "preset", "step", "data", "split", "rig", "refinement", "points_per_ray")
+_RESUME_KEYS = ("checkpoint", "preset", "step", "data", "split", "rig", "refinement", "points_per_ray", "surface_masks")
 
 
 def _resumed_scores(options: EvalOptions, fresh: EvalReport, dataset: SceneRayDataset) -> list[SceneScores]:

@@ -153,5 +153,6 @@ def test_the_node_parameters_configure_the_pipeline(checkpoint):
     assert perception.config.surface_sampling.fine_points is None
     fast = load_pipeline(NodeParams(checkpoint=str(checkpoint), fine_points=4), rig)
     assert fast.config.surface_sampling.fine_points == 4 and fast.config.surface_sampling.background_skip == 0.5
-    assert fast.config.depth_segments and fast.config.mask_refinement is None
+    assert fast.config.depth_segments and fast.config.mask_refinement is None and fast.config.surface_masks is None
+    assert load_pipeline(NodeParams(checkpoint=str(checkpoint), surface_masks=True), rig).config.surface_masks is not None
     assert str(perception.compute_dtype) == "torch.float32"

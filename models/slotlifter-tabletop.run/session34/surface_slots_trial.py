@@ -52,7 +52,7 @@ with torch.no_grad():
                 found = distance.isfinite()
                 distance = torch.where(found, distance, rendered)
             else:
-                distance, found = measured_surface_distance(origins, directions, rendered, source, MaskRefinement())
+                distance, found = measured_surface_distance(origins, directions, rendered, source, MaskRefinement().surface_search)
             rays = Rays(origins, directions, (distance - half_width).clamp_min(0.05), distance + half_width)
             if half_width == 0:
                 rays, found = view.target.rays(preset.data.near, preset.data.far), torch.ones_like(found)

@@ -30,10 +30,12 @@ class Sphere:
     y: float
     radius: float
     colour: tuple[int, int, int]
+    lift: float = 0.0
+    """Height of its lowest point above the table (0: resting on it)."""
 
     @property
     def center(self) -> np.ndarray:
-        return np.array([self.x, self.y, self.radius])
+        return np.array([self.x, self.y, self.radius + self.lift])
 
 
 SEPARATED = (
@@ -122,18 +124,20 @@ class KnownSceneModel(torch.nn.Module):
         return self  # the analytic field does not sample along rays
 
     def render_rays(self, encoding: SceneEncoding, rays: Rays, *, chunk_size=None, **_) -> RenderOutput:
-        origins = self.scene_box.points_to_world(rays.origins[0].double().numpy())
-        directions = rays.directions[0].double().numpy()
-        distance, instance = cast(self.spheres, origins, directions)
-        distance = self.scene_box.distance_to_model(distance)
         near, far = rays.near[0].double().numpy(), rays.far[0].double().numpy()
+        # the first surface from each ray's near end on, as a field sampled over [near, far] sees it
+        lead = np.where(np.isfinite(near), np.maximum(near, 0.0), 0.0)
+        directions = rays.directions[0].double().numpy()
+        starts = self.scene_box.points_to_world(rays.origins[0].double().numpy() + directions * lead[:, None])
+        distance, instance = cast(self.spheres, starts, directions)
+        distance = self.scene_box.distance_to_model(distance) + lead
         hit = (instance >= 0) & (distance >= near) & (distance <= far)
-        probs = np.zeros((len(origins), self.num_slots))
+        probs = np.zeros((len(directions), self.num_slots))
         probs[:, 0] = 1.0
         probs[hit] = 0.0
         probs[hit, self.slot_of_instance[instance[hit]]] = 1.0
         depth = np.where(hit, distance, far)
         as_batch = lambda array: torch.as_tensor(array, dtype=torch.float32).unsqueeze(0)  # noqa: E731
         return RenderOutput(
-            rgb=torch.zeros(1, len(origins), 3), depth=as_batch(depth), opacity=as_batch(hit.astype(np.float64)), slot_probs=as_batch(probs)
+            rgb=torch.zeros(1, len(directions), 3), depth=as_batch(depth), opacity=as_batch(hit.astype(np.float64)), slot_probs=as_batch(probs)
         )

@@ -113,7 +113,7 @@ def _ray_along_minus_x() -> tuple[torch.Tensor, torch.Tensor]:
 def test_the_measured_surface_replaces_a_rendered_depth_that_falls_short_of_it():
     origins, directions = _ray_along_minus_x()
     source = _measuring(_two_cameras_on_the_origin(), 2.0, float("nan"))  # camera 0 measured the plane x = 0
-    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement())
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement().surface_search)
     assert found.tolist() == [[True]]
     assert abs(distance.item() - 1.5) < MaskRefinement().surface_tolerance  # on the plane, not at the rendered 1.3
 
@@ -124,7 +124,7 @@ def test_the_nearest_measured_surface_no_view_sees_through_is_taken():
     # points nearer than x = margin (its surface at x = 0 less the free-space margin)
     source = _measuring(_two_cameras_on_the_origin(), 2.0, 1.7)
     refinement = MaskRefinement()
-    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, refinement)
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, refinement.surface_search)
     assert found.tolist() == [[True]]
     first_unseen_through = 1.5 - refinement.free_space_margin
     assert first_unseen_through - 1e-4 <= distance.item() <= first_unseen_through + refinement.surface_step + 1e-4
@@ -133,7 +133,7 @@ def test_the_nearest_measured_surface_no_view_sees_through_is_taken():
 def test_without_a_measured_surface_near_the_ray_the_rendered_depth_is_kept():
     origins, directions = _ray_along_minus_x()
     source = _measuring(_two_cameras_on_the_origin(), 4.0, float("nan"))  # camera 0's surface lies 2 units past the render
-    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement())
+    distance, found = measured_surface_distance(origins, directions, torch.tensor([[1.3]]), source, MaskRefinement().surface_search)
     assert found.tolist() == [[False]] and distance.item() == pytest.approx(1.3)
 
 
@@ -155,7 +155,7 @@ def test_the_search_in_chunks_of_rays_finds_what_it_finds_at_once():
     directions = directions.expand(1, 3, 3)
     rendered = torch.tensor([[1.3, 1.6, 3.0]])
     source = _measuring(_two_cameras_on_the_origin(), 2.0, float("nan"))
-    whole = measured_surface_distance(origins, directions, rendered, source, MaskRefinement())
-    chunked = measured_surface_distance(origins, directions, rendered, source, MaskRefinement(), chunk_size=2)
+    whole = measured_surface_distance(origins, directions, rendered, source, MaskRefinement().surface_search)
+    chunked = measured_surface_distance(origins, directions, rendered, source, MaskRefinement().surface_search, chunk_size=2)
     assert whole[1].tolist() == [[True, True, False]]  # the third ray's render lies 1.5 past the surface, beyond the window
     assert torch.equal(whole[0], chunked[0]) and torch.equal(whole[1], chunked[1])

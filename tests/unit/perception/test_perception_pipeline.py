@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception_scene import SCENE_BOX, SEPARATED, KnownSceneModel, frame_set, ring_cameras
+from perception_scene import SCENE_BOX, SEPARATED, KnownSceneModel, Sphere, frame_set, ring_cameras
 from slotlifter_node.frames import FrameSet
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import load_rig
@@ -21,6 +21,7 @@ from slotlifter_node.model.presets import PRESETS
 from slotlifter_node.perception import Perception, PerceptionConfig, PerceptionInputError
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.rendering import RayInterval, SurfaceSampling, render_views, render_views_surface_guided
+from slotlifter_node.perception.surface_masks import SurfaceMasks
 
 PRESET = PRESETS["tabletop-small"]
 
@@ -107,6 +108,26 @@ def test_mask_refinement_takes_the_bleed_out_of_masks_from_rgb_alone():
     bleeding = Perception(model, PRESET, rgb_only, SCENE_BOX).process(frames)
     refined = Perception(model, PRESET, dataclasses.replace(rgb_only, mask_refinement=MaskRefinement()), SCENE_BOX).process(frames)
     assert mean_mask_iou(bleeding, truth) < 0.6 and mean_mask_iou(refined, truth) > 0.8
+
+
+def test_masks_at_the_measured_surface_see_past_what_the_model_wrongly_puts_in_front():
+    """The double also holds a ghost: a sphere floating between cam0 and sphere 3 that no depth
+    image shows. Along whole rays cam0 sees the ghost over sphere 3; on the segments around the
+    measured surfaces it sees sphere 3 (slots only: no depth segments)."""
+    cameras = ring_cameras(96)
+    frames, truth = frame_set(SEPARATED, cameras)
+    ghost = Sphere(0.215, 0.125, 0.03, (0, 0, 0), lift=0.235)
+    model = KnownSceneModel(SEPARATED + (ghost,))
+    slots_only = PerceptionConfig(depth_segments=False, surface_sampling=None)
+    whole = Perception(model, PRESET, slots_only, SCENE_BOX).process(frames)
+    at_surface = Perception(model, PRESET, dataclasses.replace(slots_only, surface_masks=SurfaceMasks()), SCENE_BOX).process(frames)
+
+    def sphere_3_iou(result) -> float:
+        mask, expected = match_objects(result, truth)[3].masks["cam0"], truth["cam0"] == 3
+        return (mask & expected).sum() / (mask | expected).sum()
+
+    assert sphere_3_iou(whole) < 0.7 and sphere_3_iou(at_surface) > 0.9
+    assert any(obj.slot == 4 for obj in whole.objects) and not any(obj.slot == 4 for obj in at_surface.objects)
 
 
 def test_native_masks_match_the_truth_and_labels_carry_track_ids(scene):

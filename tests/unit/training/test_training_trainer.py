@@ -15,6 +15,7 @@ import torch
 import yaml
 
 from slotlifter_node.perception.mask_refinement import MaskRefinement
+from slotlifter_node.perception.surface_masks import SurfaceMasks
 from slotlifter_node.training.evaluate import EvalOptions, evaluate, score_scene
 from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
 from slotlifter_node.types import RenderOutput
@@ -180,6 +181,20 @@ def test_eval_reports_every_metric_and_writes_panels(straight_run, data_dir, tmp
     without_source_colour = evaluate(replace(options, out=tmp_path / "eval-fast", source_colour=False))
     assert without_source_colour.scenes == report.scenes  # no score reads the source views' colour
     assert (tmp_path / "eval-fast" / "panels" / f"{scene.scene_id}.png").is_file()
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_eval_reads_the_masks_at_the_measured_surface(straight_run, data_dir, tmp_path):
+    checkpoint = straight_run / "checkpoints" / "step_0000020.pt"
+    own = evaluate(EvalOptions(checkpoint=checkpoint, data=data_dir)).scenes[0]
+    options = EvalOptions(checkpoint=checkpoint, data=data_dir, out=tmp_path / "eval", surface_masks=SurfaceMasks(), refinement=MaskRefinement())
+    at_surface = evaluate(options).scenes[0]
+    assert at_surface.psnr == own.psnr and at_surface.nv_depth_error == own.nv_depth_error  # colour and depth: the whole rays still
+    assert (at_surface.ari, at_surface.nv_ari) != (own.ari, own.nv_ari)  # the masks are others
+    assert len(at_surface.refined_fg_ari) == 4  # refined after
+    assert json.loads((tmp_path / "eval" / "report.json").read_text())["surface_masks"]["half_width"] == SurfaceMasks().half_width
+    with pytest.raises(ValueError, match="another evaluation.*surface_masks"):
+        evaluate(replace(options, surface_masks=None, resume=True))
 
 
 def test_refined_scoring_of_a_few_views_is_refused():
