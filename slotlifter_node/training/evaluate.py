@@ -168,17 +168,20 @@ def at_measured_surface(
 
 
 def refined_from_sources(
-    view: FullView, prediction: ViewPrediction, source: SourceViews, sources: list[ViewPrediction], refinement: MaskRefinement
+    view: FullView, prediction: ViewPrediction, source: SourceViews, sources: list[ViewPrediction], refinement: MaskRefinement,
+    measured: tuple[Tensor, Tensor] | None = None,
 ) -> ViewPrediction:
     """`prediction` of a view no camera took, with refined_probs: its own probabilities times the
     refined ones of the `sources` (the renders of `source`'s views, in order) that see its surface:
     where the source views measured depth (and `refinement.measured_surfaces`), the surface those
-    measurements put along its rays (`measured_surface_distance`); otherwise the one it rendered."""
+    measurements put along its rays (`measured_surface_distance`; `measured`: the view's
+    `measured_distance` with `refinement.surface_search`, if already found); otherwise the one it
+    rendered."""
     shape = (view.height, view.width)
     origins, directions = view.target.origins[None], view.target.directions[None]  # [1, H*W, 3]
     probs = torch.stack([p.refined_probs for p in sources])[None]  # [1, V, K, H, W]
     if refinement.measured_surfaces and source.depth is not None:
-        distance, found = measured_distance(view, prediction, source, refinement.surface_search)
+        distance, found = measured if measured is not None else measured_distance(view, prediction, source, refinement.surface_search)
         seen, seen_mask = probabilities_seen_on_measured_surfaces(origins + directions * distance[None, :, None], source, probs, refinement.surface_tolerance)
         seen_mask = seen_mask & found
     else:
@@ -224,18 +227,19 @@ def score_scene(
     novel_views = [view for view in scene.views if view.role == "novel"][:views_per_role]
     source_part = [(view, render_view(model, encoding, view, near, far, chunk_size, with_colour=source_colour)) for view in source_views]
     novel_part = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
+    measured = {}  # view name -> its `measured_distance`, with surface.masks.search
     if surface is not None:
-        def on_surface(view: FullView, p: ViewPrediction) -> ViewPrediction:
-            return at_measured_surface(surface, encoding, view, p, *measured_distance(view, p, source, surface.masks.search), chunk_size)
-
-        source_part = [(view, on_surface(view, p)) for view, p in source_part]
-        novel_part = [(view, on_surface(view, p)) for view, p in novel_part]
+        measured = {view.name: measured_distance(view, p, source, surface.masks.search) for view, p in source_part + novel_part}
+        source_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in source_part]
+        novel_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in novel_part]
+        if refinement is not None and surface.masks.search != refinement.surface_search:
+            measured = {}
     if refinement is not None:
         source_part = [(view, refined_with_image(view, p, refinement)) for view, p in source_part]
         # the encoded views, which may be fewer than the scored ones (single-view presets)
         by_name = {view.name: p for view, p in source_part}
         sources = [by_name[name] for name in scene.source.names]
-        novel_part = [(v, refined_from_sources(v, p, source, sources, refinement)) for v, p in novel_part]
+        novel_part = [(v, refined_from_sources(v, p, source, sources, refinement, measured.get(v.name))) for v, p in novel_part]
     rendered = source_part + novel_part
 
     def gt_rgb(view: FullView) -> torch.Tensor:
