@@ -16,8 +16,9 @@ Writes `benchmarks/results/perception_quality.md` (with the command that made it
     python benchmarks/perception_quality.py --screen --checkpoint CANDIDATE.pt
 
 scores only the three SlotLifter modes a new checkpoint changes most (default, slots only, RGB
-only), and the first two with the masks read at the measured surface, on the same held-out scenes, the same rows as the full run's: a checkpoint's screen before
-the full run (12 scenes in 75 s here, one thread beside a second screen, against 17 min for the
+only), and the first two with the masks read at the measured surface, on the same held-out
+scenes, the same rows as the full run's: a checkpoint's screen before the full run (the three
+modes alone: 12 scenes in 75 s here, one thread beside a second screen, against 17 min for the
 full run at two threads; 100 scenes in about 10 min).
 """
 

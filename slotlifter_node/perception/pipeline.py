@@ -23,6 +23,7 @@ import torch
 from slotlifter_node.config import Preset
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.frames import FrameSet, ObjectResult, SceneObjects
+from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig
 from slotlifter_node.geometry.scene_box import SceneBox
 from slotlifter_node.perception.clouds import (
@@ -48,8 +49,8 @@ from slotlifter_node.perception.rendering import (
     render_views_surface_guided,
     with_slots_at_surfaces,
 )
-from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.perception.segments import MeasuredSlots, Segment, SegmentConfig, depth_segments
+from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.perception.tracking import Detection, Tracker, TrackingConfig
 from slotlifter_node.precision import PRECISIONS, autocast, compute_dtype
 from slotlifter_node.types import SourceViews
@@ -303,15 +304,19 @@ class Perception:
             for slot in map(int, np.flatnonzero(eligible[1:]) + 1)
         ]
 
-    def _measured_distance(self, view: PreparedView, frame_set: FrameSet, camera) -> np.ndarray | None:
+    def _depth(self, view: PreparedView, frame_set: FrameSet) -> np.ndarray | None:
+        """The view's depth image, None without one (or with `use_measured_depth` off)."""
+        return frame_set.frames[view.name].depth if self.config.use_measured_depth else None
+
+    def _measured_distance(self, view: PreparedView, frame_set: FrameSet, camera: Camera) -> np.ndarray | None:
         """(h, w) metres along `camera`'s (the view's render camera) rays to the surface its depth
-        image measured, NaN = none; None without depth (or `use_measured_depth` off)."""
-        depth = frame_set.frames[view.name].depth
-        return measured_ray_distance(view, depth, camera) if depth is not None and self.config.use_measured_depth else None
+        image measured, NaN = none; None without depth."""
+        depth = self._depth(view, frame_set)
+        return None if depth is None else measured_ray_distance(view, depth, camera)
 
     def _measured(self, view: PreparedView, frame_set: FrameSet) -> MeasuredDepth | None:
-        depth = frame_set.frames[view.name].depth
-        return measure(view, depth) if depth is not None and self.config.use_measured_depth else None
+        depth = self._depth(view, frame_set)
+        return None if depth is None else measure(view, depth)
 
     def _table_plane(self, evidence: list["_SlotEvidence"]) -> np.ndarray | None:
         """(4,) the plane of the background's measured points, None without measured depth or a plane."""
