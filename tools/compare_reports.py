@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
-from slotlifter_node.training.metrics import scene_average
+from slotlifter_node.training.metrics import paired_difference, scene_average
 
 DEFAULT_METRICS = ("psnr", "ssim", "ari", "fg_ari", "miou", "nv_ari", "nv_fg_ari", "nv_miou", "object_depth_error")
 
@@ -32,18 +31,6 @@ def scene_means(report: dict, metric: str) -> dict[str, float]:
     return means
 
 
-def paired(a: dict[str, float], b: dict[str, float]) -> tuple[int, float, float, float, float, int] | None:
-    """(scenes, mean A, mean B, mean B - A, its standard error, scenes where B > A) over the shared scenes."""
-    shared = [scene for scene in a if scene in b]
-    if not shared:
-        return None
-    diffs = [b[s] - a[s] for s in shared]
-    mean_diff = sum(diffs) / len(diffs)
-    spread = math.sqrt(sum((d - mean_diff) ** 2 for d in diffs) / (len(diffs) - 1)) if len(diffs) > 1 else 0.0
-    return (len(shared), sum(a[s] for s in shared) / len(shared), sum(b[s] for s in shared) / len(shared),
-            mean_diff, spread / math.sqrt(len(diffs)), sum(d > 0 for d in diffs))
-
-
 def comparison_table(report_a: dict, report_b: dict, metrics: tuple[str, ...], metrics_b: tuple[str, ...] | None = None) -> str:
     """metrics_b: B's metric paired with each of A's `metrics` (None: the same ones)."""
     metrics_b = metrics if metrics_b is None else metrics_b
@@ -51,7 +38,7 @@ def comparison_table(report_a: dict, report_b: dict, metrics: tuple[str, ...], m
         raise ValueError(f"--metrics-b names {len(metrics_b)} metrics for the {len(metrics)} of --metrics")
     lines = ["| metric | scenes | A | B | B - A (standard error) | scenes B > A |", "| --- | --- | --- | --- | --- | --- |"]
     for metric, metric_b in zip(metrics, metrics_b):
-        result = paired(scene_means(report_a, metric), scene_means(report_b, metric_b))
+        result = paired_difference(scene_means(report_a, metric), scene_means(report_b, metric_b))
         if result is None:
             continue
         n, mean_a, mean_b, diff, error, higher = result

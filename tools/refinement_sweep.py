@@ -11,6 +11,9 @@ masks read at the measured surface (`slotlifter eval --surface-masks`, no refine
         --split val --scenes 10:40 --points-per-ray 64 --cache runs/sweep-cache \\
         --variant rendered measured_surfaces=False --variant tol0.01 surface_tolerance=0.01 --true-depth \\
         --surface defaults --surface narrow half_width=0.02 box_floor=-0.3733
+
+Two checkpoints on the same scenes, scene by scene (each sweep's `--scores-out` files, in the same order):
+`--combine NEW_10-40.json NEW_40-70.json --against OLD_10-40.json OLD_40-70.json`.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from slotlifter_node.training.evaluate import ViewPrediction, at_measured_surfac
 from slotlifter_node.types import SourceViews
 
 
-TABLE_HEAD = "| setting | FG-ARI | ARI | mIoU | NV-FG-ARI | NV-ARI | NV-mIoU |\n| --- | --- | --- | --- | --- | --- | --- |"
+METRIC_NAMES = ("FG-ARI", "ARI", "mIoU", "NV-FG-ARI", "NV-ARI", "NV-mIoU")
+TABLE_HEAD = "| setting | " + " | ".join(METRIC_NAMES) + " |\n|" + " --- |" * (len(METRIC_NAMES) + 1)
 
 
 @dataclass(frozen=True)
@@ -169,9 +173,12 @@ def main() -> None:
     parser.add_argument("--scores-out", type=Path, default=None, help="JSON file for every setting's per-scene scores")
     parser.add_argument("--combine", nargs="+", type=Path, default=None, metavar="SCORES",
                         help="print the table over the scenes of these --scores-out files instead (no other option is read)")
+    parser.add_argument("--against", nargs="+", type=Path, default=None, metavar="SCORES",
+                        help="with --combine: another checkpoint's --scores-out files of the same scenes, in the same order; "
+                        "print each setting both hold paired scene by scene (--combine's minus these)")
     args = parser.parse_args()
     if args.combine:
-        return print_combined(args.combine)
+        return print_combined(args.combine) if args.against is None else print_paired(args.against, args.combine)
     if args.checkpoint is None or args.data is None:
         parser.error("--checkpoint and --data are needed (unless --combine)")
     variants = [("own masks", None, False), ("defaults", MaskRefinement(), False)]
@@ -205,13 +212,44 @@ def print_row(name: str, per_scene: list) -> None:
     print(f"| {name} | " + " | ".join("n/a" if v is None else f"{v:.3f}" for v in row) + " |", flush=True)
 
 
+def combined_scores(paths: list[Path]) -> dict[str, list]:
+    """{setting: per-scene scores} over the scenes of several `--scores-out` files, in their order."""
+    parts = [json.loads(path.read_text()) for path in paths]
+    return {name: [scene for part in parts for scene in part[name]] for name in parts[0]}
+
+
 def print_combined(paths: list[Path]) -> None:
     """The table over the scenes of several `--scores-out` files (sweeps of other scene ranges)."""
-    parts = [json.loads(path.read_text()) for path in paths]
-    print(f"{sum(len(next(iter(part.values()))) for part in parts)} scenes of {', '.join(map(str, paths))}\n")
+    scores = combined_scores(paths)
+    print(f"{len(next(iter(scores.values())))} scenes of {', '.join(map(str, paths))}\n")
     print(TABLE_HEAD)
-    for name in parts[0]:
-        print_row(name, [scene for part in parts for scene in part[name]])
+    for name, per_scene in scores.items():
+        print_row(name, per_scene)
+
+
+def paired_rows(base: dict[str, list], other: dict[str, list]) -> list[str]:
+    """Table rows, one a setting both hold: each metric's paired difference other - base over the
+    scenes (the standard error, the scenes where other is higher). Scenes pair by position."""
+    rows = []
+    for name in (name for name in other if name in base):
+        if len(base[name]) != len(other[name]):
+            raise ValueError(f"{name!r}: {len(other[name])} scenes against {len(base[name])}; pair the same scenes")
+        cells = []
+        for role, metric in ((role, metric) for role in (0, 1) for metric in range(3)):
+            means = [{i: metrics.scene_average([s[role][metric]]) for i, s in enumerate(scores)} for scores in (base[name], other[name])]
+            result = metrics.paired_difference(*({i: v for i, v in m.items() if v is not None} for m in means))
+            cells.append("n/a" if result is None else f"{result[3]:+.3f} ({result[4]:.3f}, {result[5]})")
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def print_paired(base_paths: list[Path], other_paths: list[Path]) -> None:
+    """Each setting of `other_paths` minus the same setting of `base_paths`, scene by scene."""
+    base, other = combined_scores(base_paths), combined_scores(other_paths)
+    print(f"{', '.join(map(str, other_paths))} minus {', '.join(map(str, base_paths))}: paired difference "
+          "(standard error, scenes higher)\n")
+    print(TABLE_HEAD)
+    print("\n".join(paired_rows(base, other)))
 
 if __name__ == "__main__":
     main()

@@ -128,3 +128,17 @@ def scene_average(per_scene: list[list[float | None]]) -> float | None:
     score) and scenes left empty are skipped. None when nothing was scored at all."""
     scene_means = [float(np.mean(values)) for values in ([v for v in scene if v is not None] for scene in per_scene) if values]
     return float(np.mean(scene_means)) if scene_means else None
+
+
+def paired_difference(a: dict, b: dict) -> tuple[int, float, float, float, float, int] | None:
+    """Two checkpoints' scores {scene: value} paired by scene: (scenes, mean A, mean B, mean B - A,
+    its standard error, scenes where B > A) over the scenes both hold; None if they share none.
+    Pairing removes the scenes' own spread, far larger than most differences between checkpoints."""
+    shared = [scene for scene in a if scene in b]
+    if not shared:
+        return None
+    diffs = [b[s] - a[s] for s in shared]
+    mean_diff = sum(diffs) / len(diffs)
+    spread = math.sqrt(sum((d - mean_diff) ** 2 for d in diffs) / (len(diffs) - 1)) if len(diffs) > 1 else 0.0
+    return (len(shared), sum(a[s] for s in shared) / len(shared), sum(b[s] for s in shared) / len(shared),
+            mean_diff, spread / math.sqrt(len(diffs)), sum(d > 0 for d in diffs))

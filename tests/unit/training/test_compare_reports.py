@@ -1,7 +1,5 @@
 """tools/compare_reports.py: paired per-scene comparison of two eval reports, worked by hand."""
 
-import math
-
 import pytest
 
 from tool_modules import load_tool  # tests/unit/training/
@@ -16,16 +14,6 @@ def _report(scenes: dict[str, list]) -> dict:
 def test_scene_means_average_each_scenes_scored_images_and_skip_unscored_scenes():
     report = _report({"a": [0.2, None, 0.4], "b": [None], "c": [1.0]})
     assert compare.scene_means(report, "fg_ari") == pytest.approx({"a": 0.3, "c": 1.0})
-
-
-def test_paired_difference_and_its_standard_error_over_the_shared_scenes():
-    a = {"s1": 0.5, "s2": 0.6, "s3": 0.7, "only_a": 0.0}
-    b = {"s1": 0.6, "s2": 0.9, "s3": 0.6}
-    n, mean_a, mean_b, diff, error, higher = compare.paired(a, b)
-    assert (n, higher) == (3, 2)
-    assert mean_a == pytest.approx(0.6) and mean_b == pytest.approx(0.7)
-    # differences 0.1, 0.3, -0.1: mean 0.1, sample sd 0.2, standard error 0.2 / sqrt(3)
-    assert diff == pytest.approx(0.1) and error == pytest.approx(0.2 / math.sqrt(3))
 
 
 def test_table_leaves_out_metrics_no_shared_scene_scored():

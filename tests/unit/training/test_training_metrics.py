@@ -12,6 +12,7 @@ from slotlifter_node.training.metrics import (
     depth_error,
     foreground_ari,
     matched_miou,
+    paired_difference,
     psnr,
     scene_average,
     ssim,
@@ -93,3 +94,13 @@ def test_depth_error_over_pixels_with_a_surface():
     assert depth_error(predicted, truth) == pytest.approx((0.5 + 1.0 + 0.0) / 3)  # the NaN pixel has no surface
     assert depth_error(predicted, truth, np.array([[False, True], [True, False]])) == pytest.approx(1.0)
     assert depth_error(predicted, truth, np.array([[False, False], [True, False]])) is None
+
+
+def test_paired_difference_and_its_standard_error_over_the_shared_scenes():
+    a = {"s1": 0.5, "s2": 0.6, "s3": 0.7, "only_a": 0.0}
+    b = {"s1": 0.6, "s2": 0.9, "s3": 0.6}
+    n, mean_a, mean_b, diff, error, higher = paired_difference(a, b)
+    assert (n, higher) == (3, 2)
+    assert mean_a == pytest.approx(0.6) and mean_b == pytest.approx(0.7)
+    # differences 0.1, 0.3, -0.1: mean 0.1, sample sd 0.2, standard error 0.2 / sqrt(3)
+    assert diff == pytest.approx(0.1) and error == pytest.approx(0.2 / math.sqrt(3))
