@@ -1,0 +1,28 @@
+# Session 36: the control fine-tune (control-ft.yaml) with slot attention run for 5 iterations instead
+# of 3, in training as at inference. Why: 7 iterations at inference only (session 33) parted some merged
+# objects and merged others (val-10 +0.045 FG-ARI, test-17 -0.032); trained with them, the slots may
+# learn to use the extra updates. From models/slotlifter-tabletop.pt.
+model:
+  slot_attention:
+    iterations: 5
+  decoder:
+    lifted_colour: true
+    colour_blending: true
+    backdrop_grid: 8
+    unseen_fill: true
+train:
+  lr: 2.0e-4
+  warmup_steps: 100
+  lr_half_life: 3000
+  max_steps: 1500
+  val_every: 500
+  val_scenes: 6
+  checkpoint_every: 250
+  keep_checkpoints: 8
+  slot_noise_steps: 1
+  lift_anneal_steps: 1
+  depth_loss_weight: 1.0
+  pseudo_label_weight: 1.0
+  pseudo_label_attention_weight: 1.0
+  pseudo_label_background_weight: 0.3
+  trainable: [empty_slot, encoder, slot_attention, lifting, embedding, decoder.log_density_scale, decoder.blocks, decoder.final_norm, decoder.to_query, decoder.to_key]
