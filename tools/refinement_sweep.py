@@ -227,6 +227,12 @@ def print_combined(paths: list[Path]) -> None:
         print_row(name, per_scene)
 
 
+def _scene_means(per_scene: list, role: int, metric: int) -> dict[int, float]:
+    """{scene position: its mean of one role's (0 source, 1 novel) metric} for the scenes that scored it."""
+    means = {i: metrics.scene_average([scene[role][metric]]) for i, scene in enumerate(per_scene)}
+    return {i: mean for i, mean in means.items() if mean is not None}
+
+
 def paired_rows(base: dict[str, list], other: dict[str, list]) -> list[str]:
     """Table rows, one a setting both hold: each metric's paired difference other - base over the
     scenes (the standard error, the scenes where other is higher). Scenes pair by position."""
@@ -235,10 +241,10 @@ def paired_rows(base: dict[str, list], other: dict[str, list]) -> list[str]:
         if len(base[name]) != len(other[name]):
             raise ValueError(f"{name!r}: {len(other[name])} scenes against {len(base[name])}; pair the same scenes")
         cells = []
-        for role, metric in ((role, metric) for role in (0, 1) for metric in range(3)):
-            means = [{i: metrics.scene_average([s[role][metric]]) for i, s in enumerate(scores)} for scores in (base[name], other[name])]
-            result = metrics.paired_difference(*({i: v for i, v in m.items() if v is not None} for m in means))
-            cells.append("n/a" if result is None else f"{result[3]:+.3f} ({result[4]:.3f}, {result[5]})")
+        for role in (0, 1):
+            for metric in range(3):
+                result = metrics.paired_difference(_scene_means(base[name], role, metric), _scene_means(other[name], role, metric))
+                cells.append("n/a" if result is None else f"{result[3]:+.3f} ({result[4]:.3f}, {result[5]})")
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return rows
 
