@@ -46,6 +46,7 @@ class ViewCeiling:
     psnr: float
     psnr_seen: float
     regions: dict[str, np.ndarray]
+    estimate: np.ndarray  # (H, W, 3) the re-projected colours
 
 
 def surface_points(camera: Camera, depth: np.ndarray) -> np.ndarray:
@@ -90,6 +91,7 @@ def view_ceiling(
         psnr=psnr(torch.from_numpy(estimate), torch.from_numpy(target)),
         psnr_seen=psnr(torch.from_numpy(estimate[seen]), torch.from_numpy(target[seen])),
         regions={name: mask.reshape(shape) for name, mask in regions.items()},
+        estimate=estimate.reshape(*shape, 3),
     )
 
 
@@ -148,24 +150,34 @@ def main() -> None:
                 # the same re-projection through the model's own depth: its geometry, perfect colour blending
                 row["reprojected_model_depth_psnr"] = view_ceiling(sources, *views[camera.name], args.tolerance, rendered[camera.name][1]).psnr
             per_view.append(row)
-        rows.append({key: float(np.mean([row[key] for row in per_view])) for key in per_view[0]})
+        rows.append({key: float(np.nanmean([row[key] for row in per_view])) for key in per_view[0]})
         print(f"{scene_id}: " + ", ".join(f"{k} {v:.3f}" for k, v in rows[-1].items()), flush=True)
     print(f"\nmean over {len(rows)} {args.split} scenes (per image, then per scene):")
     for key in rows[0]:
-        print(f"| {key} | {np.mean([row[key] for row in rows]):.3f} |")
+        print(f"| {key} | {np.nanmean([row[key] for row in rows]):.3f} |")
 
 
 def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | None) -> dict[str, float]:
     row = {"ceiling_psnr": ceiling.psnr, "ceiling_psnr_seen": ceiling.psnr_seen}
     row |= {f"share_px_{name}": float(mask.mean()) for name, mask in ceiling.regions.items()}
+    # per-region PSNR says which region's gap to the ceiling is widest (NaN where a view has none of it)
+    row |= {f"ceiling_psnr_on_{name}": _region_psnr(ceiling.estimate, view, mask) for name, mask in ceiling.regions.items()}
     if rendered is not None:
         squared = ((rendered.astype(np.float64) - view.rgb.astype(np.float64) / 255.0) ** 2).sum(axis=-1)
         row["model_psnr"] = psnr(torch.from_numpy(rendered), torch.from_numpy(view.rgb / 255.0))
         for name, mask in ceiling.regions.items():
+            row[f"model_psnr_on_{name}"] = _region_psnr(rendered, view, mask)
             row[f"share_error_{name}"] = float(squared[mask].sum() / squared.sum())
             # PSNR if this region were rendered perfectly: what fixing it alone would buy
             row[f"model_psnr_if_{name}_perfect"] = -10.0 * math.log10(max(squared[~mask].sum(), 1e-12) / (3 * squared.size))
     return row
+
+
+def _region_psnr(image: np.ndarray, view: ViewImages, mask: np.ndarray) -> float:
+    """PSNR of image (H, W, 3) in [0, 1] against the view's RGB on the pixels of mask (H, W)."""
+    if not mask.any():
+        return float("nan")
+    return psnr(torch.from_numpy(image[mask].astype(np.float64)), torch.from_numpy(view.rgb[mask] / 255.0))
 
 
 if __name__ == "__main__":

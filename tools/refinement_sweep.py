@@ -29,7 +29,8 @@ from tqdm import tqdm
 
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import FullView, SceneRayDataset, open_scenes
-from slotlifter_node.perception.mask_refinement import MaskRefinement, SurfaceSearch, refine_probabilities
+from slotlifter_node.model.measured_depth import SurfaceSearch
+from slotlifter_node.perception.mask_refinement import MaskRefinement, refine_probabilities
 from slotlifter_node.perception.surface_masks import SurfaceMasks, SurfaceRenderer
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint

@@ -157,6 +157,16 @@ class DecoderConfig:
     pixel there may show the occluder (`measured_depth.measured_occlusion`). Needs depth in
     `SourceViews`; lifting, density and slots are unchanged. No parameters. Not in the paper."""
 
+    surface_colour: bool = False
+    """In evaluation, render each ray's colour at the surface the source views' measured depth puts
+    near its rendered depth (`measured_depth.measured_surface_distance`, best match), as the colour of
+    that one point, instead of blending the colours of every point along the ray by its weight;
+    rays with no measured surface nearby render as before. Volume rendering spreads a surface's weight
+    over points in front of and behind it, and each of them reads the source images at a different
+    place: the texture blurs. Needs depth in `SourceViews` (off without it); depth, opacity and slot
+    probabilities are unchanged. No parameters. Val-10 novel views of the tabletop file: PSNR 27.36 ->
+    28.26 dB (models/slotlifter-tabletop.md, session 39). Not in the paper."""
+
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own
     density, slot mixture and colour, backdrop probe included); this one then renders only depth,

@@ -9,6 +9,9 @@ paper, which has RGB only.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import torch
 import torch.nn.functional as F
 from torch import Tensor
 
@@ -50,3 +53,87 @@ def _nearest_measured(points: Tensor, source: SourceViews, unmeasured: float) ->
     nearest = -F.max_pool2d(-depth.flatten(0, 1)[:, None], kernel_size=3, stride=1, padding=1)
     (measured,), visible, z = sample_maps(points, source, [nearest.unflatten(0, depth.shape[:2])])
     return visible, z, measured[..., 0]
+
+
+@dataclass(frozen=True)
+class SurfaceSearch:
+    """How `measured_surface_distance` looks for the measured surface along a ray (model units).
+    Chosen on val scenes 10-39 (64 samples per ray, the session 33 file, `tools/refinement_sweep.py`,
+    session 34 of the model card), scored by the NV-FG-ARI of the masks carried over to it."""
+
+    window: float = 0.8
+    """Along the ray either side of the rendered distance searched (0.4: NV-FG-ARI 0.839, against 0.841)."""
+    tolerance: float = 0.015
+    """Of z-depth: a point lies on a view's measured surface within this of it (0.01 / 0.02: NV-FG-ARI
+    0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here)."""
+    step: float = 0.01
+    """Between the points searched along the ray (below the tolerance, so that no surface falls
+    between two of them)."""
+    free_space_margin: float = 0.05
+    """A point some view measured more than this in front of its surface is empty
+    (`measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
+
+    def __post_init__(self) -> None:
+        for name in ("window", "tolerance", "step", "free_space_margin"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
+
+
+def measured_surface_distance(
+    origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, search: SurfaceSearch, chunk_size: int = 4096,
+    *, best_match: bool = False,
+) -> tuple[Tensor, Tensor]:
+    """Where the source views' measured depth puts the surface along rays.
+
+    origins, directions [B, N, 3] model units (unit directions); rendered [B, N] the distance the
+    model rendered along each ray. Searches `search.window` either side of it in steps
+    of `search.step` for the nearest point that lies on some view's measured surface and that
+    no view measured as empty. Returns distance [B, N] (the rendered one where nothing is found)
+    and found [B, N] bool. Why: at an object's silhouette the rendered depth falls between the
+    object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
+    2 * window / step points in every view). best_match: of the nearest run of such points, take
+    the one whose z-depth lies closest to what a view measured, not the run's first (which lies
+    up to `search.tolerance` in front of the surface: enough to blur texture read there).
+    """
+    if origins.shape[1] > chunk_size:
+        parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
+                                           source, search, chunk_size, best_match=best_match) for i in range(0, origins.shape[1], chunk_size)]
+        return torch.cat([distance for distance, _ in parts], dim=1), torch.cat([found for _, found in parts], dim=1)
+    window, step = search.window, search.step
+    offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
+    distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
+    points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
+    mismatch = measured_mismatch(points, source)[1].min(dim=1).values  # [B, N*S] the best view's
+    candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin)).unflatten(1, distances.shape[1:])
+    found = candidate.any(dim=-1)
+    pick = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)  # the first candidate
+    if best_match:
+        pick = _best_in_first_run(candidate, mismatch.unflatten(1, distances.shape[1:]), pick)
+    return torch.where(found, distances.gather(-1, pick)[..., 0], rendered), found
+
+
+def _best_in_first_run(candidate: Tensor, mismatch: Tensor, first: Tensor) -> Tensor:
+    """candidate [B, N, S] bool, mismatch [B, N, S], first [B, N, 1] each ray's first candidate ->
+    [B, N, 1] the index of least mismatch among the candidates that follow it without a gap."""
+    index = torch.arange(candidate.shape[-1], device=candidate.device)
+    gap_after = ~candidate & (index > first)
+    run_end = torch.where(gap_after.any(dim=-1, keepdim=True), gap_after.to(torch.uint8).argmax(dim=-1, keepdim=True), candidate.shape[-1])
+    in_run = (index >= first) & (index < run_end)
+    return mismatch.masked_fill(~in_run, float("inf")).argmin(dim=-1, keepdim=True)
+
+
+def on_measured_surface(points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
+    """points [B, N, 3] -> `maps` sampled there ([B, V, N, C] each, as `sample_maps`) and [B, V, N]
+    bool: the point's z-depth in view v is within `tolerance` of the depth v measured there (never
+    where it measured none)."""
+    sampled, mismatch = measured_mismatch(points, source, maps)
+    return sampled, mismatch < tolerance
+
+
+def measured_mismatch(points: Tensor, source: SourceViews, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
+    """points [B, N, 3] -> `maps` sampled there (as `sample_maps`) and [B, V, N] how far (model
+    units of z-depth) each point lies from the surface view v measured at its projection; inf
+    where the view does not see the point or measured nothing there."""
+    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, source.depth[:, :, None]])
+    mismatch = (z - measured[..., 0]).abs()
+    return sampled, mismatch.masked_fill(~visible | mismatch.isnan(), float("inf"))

@@ -22,7 +22,7 @@ from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
-from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
+from slotlifter_node.model.measured_depth import SurfaceSearch, measured_free_space, measured_occlusion, measured_surface_distance
 from slotlifter_node.model.render import (
     backdrop_colour,
     background_slot_colour,
@@ -189,10 +189,25 @@ class SlotLifter(nn.Module):
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
         coarse, weights = self._decode(decoder, encoding, rays, t, keep, box, with_colour, probe)
         if self.fine_decoder is None:
-            return coarse
+            return self._with_surface_colour(decoder, encoding, rays, t, coarse, keep, box, probe)
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
         fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour, probe)
-        return dataclasses.replace(fine, coarse=coarse)
+        return dataclasses.replace(self._with_surface_colour(self.fine_decoder, encoding, rays, t_all, fine, keep, box, probe), coarse=coarse)
+
+    def _with_surface_colour(
+        self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, t: Tensor, rendered: RenderOutput,
+        keep: Tensor | None, box: LocalityBox | None, probe: Tensor | None,
+    ) -> RenderOutput:
+        """`rendered` (from samples t [B, R, P]) with its colour, where `decoder.surface_colour` is on and the
+        source views' measured depth puts a surface near the rendered depth, read at that surface
+        alone: the decoder's colour of a point moved there (`measured_surface_distance`). Evaluation only."""
+        if not self.config.decoder.surface_colour or self.training or rendered.rgb is None or encoding.source.depth is None:
+            return rendered
+        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, SurfaceSearch(), best_match=True)
+        nearest = (t - distance[..., None]).abs().argmin(dim=-1, keepdim=True)  # [B, R, 1]
+        moved = t.scatter(-1, nearest, distance[..., None])  # ordered still: the nearest sample moved
+        at_surface, _ = self._decode(decoder, encoding, rays, moved, keep, box, True, probe, only_sample=nearest[..., 0])
+        return dataclasses.replace(rendered, rgb=torch.where(found[..., None], at_surface.rgb, rendered.rgb))
 
     def _decode(
         self,
@@ -204,8 +219,10 @@ class SlotLifter(nn.Module):
         box: LocalityBox | None,
         with_colour: bool,
         probe: Tensor | None,
+        only_sample: Tensor | None = None,
     ) -> tuple[RenderOutput, Tensor]:
-        """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P]."""
+        """Points at distances t [B, R, P] -> the rendered rays and their compositing weights [B, R, P].
+        only_sample [B, R]: render each ray's point of this index alone, at full weight (None: volume rendering)."""
         batch, num_rays, points_per_ray = t.shape
         points = rays.origins[:, :, None] + t[..., None] * rays.directions[:, :, None]  # [B, R, P, 3]
         flat_points = points.reshape(batch, -1, 3)
@@ -223,6 +240,8 @@ class SlotLifter(nn.Module):
         if carving is not None and encoding.source.depth is not None:
             density = density.masked_fill(measured_free_space(flat_points, encoding.source, carving).reshape(density.shape), 0.0)
         weights = compositing_weights(density, t, rays.near, rays.far, self.config.sampling.spacing_scale)
+        if only_sample is not None:
+            weights = F.one_hot(only_sample, points_per_ray).to(weights.dtype)
         per_ray = None if probe is None else _kept_probe(probe, keep, num_rays)
         unseen_fill = None
         if per_ray is not None and self.config.decoder.unseen_fill:

@@ -10,7 +10,7 @@ mean-field steps approximate the posterior. No labels and nothing learned; it ne
 the probabilities were rendered for, so it applies to the views a camera took. A view no camera
 took (a novel view) gets the refined masks of the cameras that see its surface instead
 (`probabilities_seen_from_sources`, `fuse_probabilities`). Where the rig measured depth, that surface
-is the one the measurements put along the view's ray (`measured_surface_distance`), otherwise the
+is the one the measurements put along the view's ray (`model.measured_depth.measured_surface_distance`), otherwise the
 rendered one.
 """
 
@@ -24,32 +24,8 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from slotlifter_node.model.lifting import sample_maps
-from slotlifter_node.model.measured_depth import measured_free_space
+from slotlifter_node.model.measured_depth import SurfaceSearch, on_measured_surface
 from slotlifter_node.types import SourceViews
-
-
-@dataclass(frozen=True)
-class SurfaceSearch:
-    """How `measured_surface_distance` looks for the measured surface along a ray (model units).
-    Chosen on val scenes 10-39 (64 samples per ray, the session 33 file, `tools/refinement_sweep.py`,
-    session 34 of the model card), scored by the NV-FG-ARI of the masks carried over to it."""
-
-    window: float = 0.8
-    """Along the ray either side of the rendered distance searched (0.4: NV-FG-ARI 0.839, against 0.841)."""
-    tolerance: float = 0.015
-    """Of z-depth: a point lies on a view's measured surface within this of it (0.01 / 0.02: NV-FG-ARI
-    0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here)."""
-    step: float = 0.01
-    """Between the points searched along the ray (below the tolerance, so that no surface falls
-    between two of them)."""
-    free_space_margin: float = 0.05
-    """A point some view measured more than this in front of its surface is empty
-    (`model.measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
-
-    def __post_init__(self) -> None:
-        for name in ("window", "tolerance", "step", "free_space_margin"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -80,7 +56,7 @@ class MaskRefinement:
     source views carry no measured depth (or `measured_surfaces` is off)."""
     measured_surfaces: bool = True
     """Where the source views carry measured depth, carry their masks to the surface the
-    measurements put along a novel view's ray (`measured_surface_distance`), not to the rendered
+    measurements put along a novel view's ray (`model.measured_depth.measured_surface_distance`), not to the rendered
     depth, whose object silhouettes are blurred. Val scenes 10-39, 64 samples per ray, the session
     33 file (`tools/refinement_sweep.py`, session 34 of the model card): NV-FG-ARI 0.800 unrefined,
     0.792 through the rendered depth, 0.841 through the measured surface; 0.841 too when the search
@@ -146,42 +122,6 @@ def _shifted(padded: Tensor, radius: int, dy: int, dx: int) -> Tensor:
     return padded[..., radius + dy : radius + dy + height, radius + dx : radius + dx + width]
 
 
-def measured_surface_distance(
-    origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, search: SurfaceSearch, chunk_size: int = 4096
-) -> tuple[Tensor, Tensor]:
-    """Where the source views' measured depth puts the surface along rays.
-
-    origins, directions [B, N, 3] model units (unit directions); rendered [B, N] the distance the
-    model rendered along each ray. Searches `search.window` either side of it in steps
-    of `search.step` for the nearest point that lies on some view's measured surface and that
-    no view measured as empty. Returns distance [B, N] (the rendered one where nothing is found)
-    and found [B, N] bool. Why: at an object's silhouette the rendered depth falls between the
-    object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
-    2 * window / step points in every view).
-    """
-    if origins.shape[1] > chunk_size:
-        parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
-                                           source, search, chunk_size) for i in range(0, origins.shape[1], chunk_size)]
-        return torch.cat([distance for distance, _ in parts], dim=1), torch.cat([found for _, found in parts], dim=1)
-    window, step = search.window, search.step
-    offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
-    distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
-    points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
-    on_surface = _on_measured_surface(points, source, search.tolerance)[1].any(dim=1)
-    candidate = (on_surface & ~measured_free_space(points, source, search.free_space_margin)).unflatten(1, distances.shape[1:])
-    found = candidate.any(dim=-1)
-    nearest = distances.gather(-1, candidate.to(torch.uint8).argmax(dim=-1, keepdim=True))[..., 0]
-    return torch.where(found, nearest, rendered), found
-
-
-def _on_measured_surface(points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
-    """points [B, N, 3] -> `maps` sampled there ([B, V, N, C] each, as `sample_maps`) and [B, V, N]
-    bool: the point's z-depth in view v is within `tolerance` of the depth v measured there (never
-    where it measured none)."""
-    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, source.depth[:, :, None]])
-    return sampled, visible & ((z - measured[..., 0]).abs() < tolerance)
-
-
 def probabilities_seen_from_sources(points: Tensor, source: SourceViews, probs: Tensor, distance: Tensor, tolerance: float) -> tuple[Tensor, Tensor]:
     """What the source views' masks say about surface points.
 
@@ -200,7 +140,7 @@ def probabilities_seen_from_sources(points: Tensor, source: SourceViews, probs: 
 def probabilities_seen_on_measured_surfaces(points: Tensor, source: SourceViews, probs: Tensor, tolerance: float) -> tuple[Tensor, Tensor]:
     """As `probabilities_seen_from_sources`, with the views that measured a surface within
     `tolerance` (model units of z-depth) of each point agreeing, instead of those that rendered one."""
-    (sampled,), agrees = _on_measured_surface(points, source, tolerance, [probs])
+    (sampled,), agrees = on_measured_surface(points, source, tolerance, [probs])
     return _mean_over_agreeing_views(sampled, agrees)
 
 

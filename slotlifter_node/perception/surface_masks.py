@@ -4,7 +4,7 @@ Volume rendering gives a pixel the slot probabilities of every sample along its 
 the rendered density. Where that density is blurred - at an object's silhouette, where an object
 stands on the table - the pixel's mask mixes what lies in front of, on and behind the surface.
 A camera with depth has measured where its ray meets the surface, and a view no camera took gets
-that surface from the source views' measurements (`mask_refinement.measured_surface_distance`).
+that surface from the source views' measurements (`model.measured_depth.measured_surface_distance`).
 Rendering the slot field only over a short segment around it reads the slots where the surface
 is. Inside the training's locality box, as every training step rendered (object slots own
 nothing below a floor just above the table), the table's points fall to the background slot
@@ -20,7 +20,7 @@ import torch
 from torch import Tensor
 
 from slotlifter_node.config import TrainConfig
-from slotlifter_node.perception.mask_refinement import SurfaceSearch
+from slotlifter_node.model.measured_depth import SurfaceSearch
 from slotlifter_node.types import LocalityBox, Rays, SceneEncoding
 
 

@@ -30,11 +30,10 @@ from slotlifter_node.data.datasets import FullScene, FullView, SceneRayDataset, 
 from slotlifter_node.data.format import SceneMeta, ViewImages, read_dataset_index
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.geometry.rig import Rig, load_rig
+from slotlifter_node.model.measured_depth import SurfaceSearch, measured_surface_distance
 from slotlifter_node.perception.mask_refinement import (
     MaskRefinement,
-    SurfaceSearch,
     fuse_probabilities,
-    measured_surface_distance,
     probabilities_seen_from_sources,
     probabilities_seen_on_measured_surfaces,
     refine_probabilities,

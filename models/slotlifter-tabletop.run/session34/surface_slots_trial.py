@@ -17,7 +17,8 @@ from pathlib import Path
 import torch
 
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
-from slotlifter_node.perception.mask_refinement import MaskRefinement, measured_surface_distance
+from slotlifter_node.model.measured_depth import measured_surface_distance
+from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.training import metrics
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.types import LocalityBox, Rays

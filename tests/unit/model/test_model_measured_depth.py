@@ -1,5 +1,5 @@
-"""Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin): which points
-the rig's depth empties, and which views it says cannot see a point."""
+"""Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour):
+which points the rig's depth empties, which views it says cannot see a point, and where it puts the surface."""
 
 from __future__ import annotations
 
@@ -10,7 +10,13 @@ import torch
 from model_fixtures import random_source, rays_of_view, tiny_config
 
 from slotlifter_node.geometry.rays import project_points
-from slotlifter_node.model.measured_depth import measured_free_space, measured_occlusion
+from slotlifter_node.model.measured_depth import (
+    SurfaceSearch,
+    _best_in_first_run,
+    measured_free_space,
+    measured_occlusion,
+    measured_surface_distance,
+)
 from slotlifter_node.model.slotlifter import SlotLifter
 
 SIZE = 16
@@ -118,3 +124,52 @@ def test_a_source_view_renders_nothing_in_front_of_its_measured_depth():
 def test_a_negative_margin_is_refused(name):
     with pytest.raises(ValueError, match=name):
         dataclasses.replace(tiny_config().decoder, **{name: -0.1})
+
+
+def test_surface_colour_recolours_only_the_rays_with_a_measured_surface_and_changes_nothing_else():
+    """decoder.surface_colour reads colour at the measured surface: depth, opacity and slot
+    probabilities stay as volume rendering gives them, rays whose search finds no surface keep their
+    colour, the others take a new one; in training and without depth nothing changes."""
+    torch.manual_seed(0)
+    measured = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 2.5))
+    plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True)).eval()
+    surface = SlotLifter(dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, surface_colour=True))).eval()
+    surface.load_state_dict(plain.state_dict())
+    rays = rays_of_view(measured, 0)
+    with torch.no_grad():
+        before = plain.render_rays(plain.encode_scene(measured), rays)
+        after = surface.render_rays(surface.encode_scene(measured), rays)
+        _, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+        without_depth = dataclasses.replace(measured, depth=None)
+        unchanged = surface.render_rays(surface.encode_scene(without_depth), rays).rgb
+        expected = plain.render_rays(plain.encode_scene(without_depth), rays).rgb
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+    assert found.any() and not found.all()  # both branches below are exercised
+    torch.testing.assert_close(after.rgb[~found], before.rgb[~found])
+    assert (after.rgb[found] - before.rgb[found]).abs().max() > 1e-3
+    torch.testing.assert_close(unchanged, expected)
+    surface.train()
+    assert surface._with_surface_colour(surface.decoder, None, rays, None, before, None, None, None) is before
+
+
+def test_the_best_match_lies_on_the_surface_and_the_first_candidate_in_front_of_it():
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    points = _points_through_pixel(source, 8, 8, torch.tensor([1.0, 2.0]))  # [1, 2, 3] on the pixel's ray
+    per_unit_z = (points[0, 1] - points[0, 0]).norm().item()  # distance along the ray per unit of z-depth
+    origins, directions = points[:, :1], (points[:, 1:] - points[:, :1]) / per_unit_z
+    surface = 2.0 * per_unit_z  # the measured z-depth 3, two units past the origin's 1
+    rendered = torch.tensor([[surface - 0.3]])  # short of it, inside the window
+    search = SurfaceSearch()
+    first, found = measured_surface_distance(origins, directions, rendered, source, search)
+    best, _ = measured_surface_distance(origins, directions, rendered, source, search, best_match=True)
+    assert found.all()
+    assert abs(best.item() - surface) <= search.step / 2 + 1e-5
+    assert first.item() < surface - search.step / 2
+
+
+def test_the_best_match_is_taken_within_the_nearest_run_of_candidates_only():
+    candidate = torch.tensor([[[False, True, True, False, True, True]]])
+    mismatch = torch.tensor([[[0.0, 0.5, 0.4, 0.0, 0.1, 0.0]]])
+    first = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)
+    assert _best_in_first_run(candidate, mismatch, first).item() == 2

@@ -3,10 +3,10 @@ import pytest
 import torch
 
 from slotlifter_node.geometry.camera import look_at
+from slotlifter_node.model.measured_depth import measured_surface_distance
 from slotlifter_node.perception.mask_refinement import (
     MaskRefinement,
     fuse_probabilities,
-    measured_surface_distance,
     probabilities_seen_from_sources,
     probabilities_seen_on_measured_surfaces,
     refine_probabilities,
