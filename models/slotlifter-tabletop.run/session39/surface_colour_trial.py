@@ -12,11 +12,12 @@ ships), `closest*` the run nearest the rendered depth (`-edge05`: ignoring sourc
 measured depth spans more than 0.05 units), `slot-switch` closest-edge05 on rays the rendered
 slots give the background and best on the others. Rays whose search finds nothing keep their own
 colour. Prints PSNR by region (psnr_ceiling's regions) per variant, averaged over the novel views (4 a scene).
-The model's option is off in the checkpoint for this (the override does the reading).
+`decoder.surface_colour` is switched off in the loaded model (the overrides do the reading).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -86,9 +87,17 @@ def closest_run(origins, directions, rendered, source, search: SurfaceSearch, ed
     return torch.where(found, distances.gather(-1, pick)[..., 0], rendered), found
 
 
+def _without_surface_colour(model: slotlifter_module.SlotLifter) -> slotlifter_module.SlotLifter:
+    config = model.config
+    plain = slotlifter_module.SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, surface_colour=False)))
+    plain.load_state_dict(model.state_dict())
+    return plain.eval()
+
+
 def main() -> None:
     data, checkpoint, count = Path("data/tabletop-64"), Path(sys.argv[1]), int(sys.argv[2])
     renderer = ModelRenderer(checkpoint, data, "val")
+    renderer.model = _without_surface_colour(renderer.model)
     scores: dict[str, dict[str, list[float]]] = {}
     for index, scene_id in enumerate(read_dataset_index(data).splits["val"][:count]):
         meta = read_scene_meta(scene_dir(data, scene_id))
