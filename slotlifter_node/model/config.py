@@ -164,8 +164,8 @@ class DecoderConfig:
     rays with no measured surface nearby render as before. Volume rendering spreads a surface's weight
     over points in front of and behind it, and each of them reads the source images at a different
     place: the texture blurs. Needs depth in `SourceViews` (off without it); depth, opacity and slot
-    probabilities are unchanged. No parameters. Val-10 novel views of the tabletop file: PSNR 27.36 ->
-    28.26 dB (models/slotlifter-tabletop.md, session 39). Not in the paper."""
+    probabilities are unchanged. No parameters. On the tabletop file: val-10 PSNR 27.36 -> 28.25 dB,
+    test-100 26.62 -> 27.11 (models/slotlifter-tabletop.md, session 39). Not in the paper."""
 
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own

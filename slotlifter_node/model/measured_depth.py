@@ -1,4 +1,5 @@
-"""What the rig's measured depth says about points: empty in front of a measured surface, hidden behind it.
+"""What the rig's measured depth says about points (empty in front of a measured surface, hidden behind it)
+and about rays (where along them the measured surface lies).
 
 An RGB-D rig measures, for every source pixel, how far the first surface is. The radiance field's
 density is learned and blurs at object silhouettes (a halo of density beside every object), and
