@@ -167,6 +167,16 @@ class DecoderConfig:
     probabilities are unchanged. No parameters. On the tabletop file: val-10 PSNR 27.36 -> 28.25 dB,
     test-100 26.62 -> 27.11 (models/slotlifter-tabletop.md, session 39). Not in the paper."""
 
+    backdrop_beyond_measured: float | None = None
+    """In evaluation, a ray with no measured surface near its rendered depth (the search of `surface_colour`)
+    whose rendered surface lies more than this (model units) outside the box of every point the source
+    views measured renders the backdrop's colour (`measured_depth.beyond_measured`; as far as the probe's
+    alpha goes), None = off. No source view measured anything there, so what the
+    field renders there is a guess past its data; the views show the backdrop past the table instead.
+    Needs depth in `SourceViews` and `backdrop_grid`; depth, opacity and slot probabilities are
+    unchanged. No parameters. On the tabletop file (with surface_colour), margin 0.05: val scenes 40-59
+    PSNR 28.91 -> 29.37 dB, 60-99 27.52 -> 27.73 (models/slotlifter-tabletop.md, session 40). Not in the paper."""
+
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own
     density, slot mixture and colour, backdrop probe included); this one then renders only depth,
@@ -182,11 +192,13 @@ class DecoderConfig:
         for name in ("backdrop_grid", "density_correction"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DecoderConfig.{name} must be >= 0 (0 = off), got {getattr(self, name)}")
-        for name in ("free_space_margin", "occlusion_margin"):
+        for name in ("free_space_margin", "occlusion_margin", "backdrop_beyond_measured"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"DecoderConfig.{name} must be >= 0 (None = off), got {getattr(self, name)}")
         if self.unseen_fill and not self.backdrop_grid:
             raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
+        if self.backdrop_beyond_measured is not None and not self.backdrop_grid:
+            raise ValueError("DecoderConfig.backdrop_beyond_measured paints the backdrop's probe colour: set backdrop_grid > 0 too")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import SourceViews
 
@@ -54,6 +55,35 @@ def _nearest_measured(points: Tensor, source: SourceViews, unmeasured: float) ->
     nearest = -F.max_pool2d(-depth.flatten(0, 1)[:, None], kernel_size=3, stride=1, padding=1)
     (measured,), visible, z = sample_maps(points, source, [nearest.unflatten(0, depth.shape[:2])])
     return visible, z, measured[..., 0]
+
+
+def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tensor:
+    """points [B, N, 3] (model units) -> [B, N] bool: the point lies more than `margin` (model units) outside
+    the axis-aligned box of every point the source views measured. No view measured there, so nothing
+    there is known to be solid: a rendered surface out there is the field guessing past its data (in
+    simulation, on rays that pass the table and show the room). False everywhere for a scene with no
+    measured point."""
+    low, high = measured_bounds(source)
+    outside = ((points < low[:, None] - margin) | (points > high[:, None] + margin)).any(dim=-1)
+    return outside & (low <= high).all(dim=-1, keepdim=True)
+
+
+def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:
+    """-> low, high [B, 3]: the box of the source views' measured points (model units); low > high
+    where a scene's views measured nothing. Padded views count for nothing."""
+    if source.depth is None:
+        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
+    height, width = source.image_size
+    pixels = pixel_centres(height, width, source.depth.device, source.intrinsics.dtype)
+    origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixels)  # [B, V, H*W, 3]
+    # z-depth -> distance along the unit ray: divide by the ray's cosine to the optical axis
+    cosine = (directions * source.cam_to_world[:, :, None, :3, 2]).sum(dim=-1)
+    depth = source.depth.flatten(2).to(directions.dtype)  # [B, V, H*W]
+    points = origins + directions * (depth / cosine)[..., None]
+    measured = (depth.isfinite() & source.view_mask[:, :, None])[..., None]
+    low = points.masked_fill(~measured, float("inf")).flatten(1, 2).amin(dim=1)
+    high = points.masked_fill(~measured, float("-inf")).flatten(1, 2).amax(dim=1)
+    return low, high
 
 
 @dataclass(frozen=True)

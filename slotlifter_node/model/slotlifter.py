@@ -22,7 +22,7 @@ from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
-from slotlifter_node.model.measured_depth import SurfaceSearch, measured_free_space, measured_occlusion, measured_surface_distance
+from slotlifter_node.model.measured_depth import SurfaceSearch, beyond_measured, measured_free_space, measured_occlusion, measured_surface_distance
 from slotlifter_node.model.render import (
     backdrop_colour,
     background_slot_colour,
@@ -189,25 +189,37 @@ class SlotLifter(nn.Module):
         t = stratified_samples(rays.near, rays.far, self.config.num_points, jitter=self.training, generator=generator)
         coarse, weights = self._decode(decoder, encoding, rays, t, keep, box, with_colour, probe)
         if self.fine_decoder is None:
-            return self._with_surface_colour(decoder, encoding, rays, t, coarse, keep, box, probe)
+            return self._with_measured_colour(decoder, encoding, rays, t, coarse, keep, box, probe)
         t_all = importance_samples(t, weights, rays.near, rays.far, self.config.num_fine_points, self.training, generator)
         fine, _ = self._decode(self.fine_decoder, encoding, rays, t_all, keep, box, with_colour, probe)
-        return dataclasses.replace(self._with_surface_colour(self.fine_decoder, encoding, rays, t_all, fine, keep, box, probe), coarse=coarse)
+        return dataclasses.replace(self._with_measured_colour(self.fine_decoder, encoding, rays, t_all, fine, keep, box, probe), coarse=coarse)
 
-    def _with_surface_colour(
+    def _with_measured_colour(
         self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, t: Tensor, rendered: RenderOutput,
         keep: Tensor | None, box: LocalityBox | None, probe: Tensor | None,
     ) -> RenderOutput:
-        """`rendered` (from samples t [B, R, P]) with its colour, where `decoder.surface_colour` is on and the
-        source views' measured depth puts a surface near the rendered depth, read at that surface
-        alone: the decoder's colour of a point moved there (`measured_surface_distance`). Evaluation only."""
-        if not self.config.decoder.surface_colour or self.training or rendered.rgb is None or encoding.source.depth is None:
+        """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
+        depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
+        rendered depth (`measured_surface_distance`, best match), the decoder's colour of a point moved
+        there; where `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface
+        lies outside the measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8])
+        as far as its alpha goes. Depth, opacity and slot probabilities are unchanged."""
+        settings = self.config.decoder
+        backdrop_margin = settings.backdrop_beyond_measured if probe is not None else None
+        if (not settings.surface_colour and backdrop_margin is None) or self.training or rendered.rgb is None or encoding.source.depth is None:
             return rendered
         distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, SurfaceSearch(), best_match=True)
-        nearest = (t - distance[..., None]).abs().argmin(dim=-1, keepdim=True)  # [B, R, 1]
-        moved = t.scatter(-1, nearest, distance[..., None])  # ordered still: the nearest sample moved
-        at_surface, _ = self._decode(decoder, encoding, rays, moved, keep, box, True, probe, only_sample=nearest[..., 0])
-        return dataclasses.replace(rendered, rgb=torch.where(found[..., None], at_surface.rgb, rendered.rgb))
+        rgb = rendered.rgb
+        if settings.surface_colour:
+            nearest = (t - distance[..., None]).abs().argmin(dim=-1, keepdim=True)  # [B, R, 1]
+            moved = t.scatter(-1, nearest, distance[..., None])  # ordered still: the nearest sample moved
+            at_surface, _ = self._decode(decoder, encoding, rays, moved, keep, box, True, probe, only_sample=nearest[..., 0])
+            rgb = torch.where(found[..., None], at_surface.rgb, rgb)
+        if backdrop_margin is not None:
+            surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]
+            past = ~found & beyond_measured(surface, encoding.source, backdrop_margin)
+            rgb = torch.lerp(rgb, probe[:, None, :3].to(rgb.dtype), (past[..., None] * probe[:, None, 3:4]).to(rgb.dtype))
+        return dataclasses.replace(rendered, rgb=rgb)
 
     def _decode(
         self,

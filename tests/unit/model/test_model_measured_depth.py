@@ -1,5 +1,6 @@
-"""Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour):
-which points the rig's depth empties, which views it says cannot see a point, and where it puts the surface."""
+"""Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
+decoder.backdrop_beyond_measured): which points the rig's depth empties, which views it says cannot see a point,
+where it puts the surface, and the box it measured anything in."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from slotlifter_node.geometry.rays import project_points
 from slotlifter_node.model.measured_depth import (
     SurfaceSearch,
     _best_in_first_run,
+    beyond_measured,
+    measured_bounds,
     measured_free_space,
     measured_occlusion,
     measured_surface_distance,
@@ -150,7 +153,7 @@ def test_surface_colour_recolours_only_the_rays_with_a_measured_surface_and_chan
     assert (after.rgb[found] - before.rgb[found]).abs().max() > 1e-3
     torch.testing.assert_close(unchanged, expected)
     surface.train()
-    assert surface._with_surface_colour(surface.decoder, None, rays, None, before, None, None, None) is before
+    assert surface._with_measured_colour(surface.decoder, None, rays, None, before, None, None, None) is before
 
 
 def test_the_best_match_lies_on_the_surface_and_the_first_candidate_in_front_of_it():
@@ -173,3 +176,57 @@ def test_the_best_match_is_taken_within_the_nearest_run_of_candidates_only():
     mismatch = torch.tensor([[[0.0, 0.5, 0.4, 0.0, 0.1, 0.0]]])
     first = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)
     assert _best_in_first_run(candidate, mismatch, first).item() == 2
+
+
+def test_the_measured_box_spans_the_measured_points_of_the_real_views_only():
+    """A flat measured surface (z-depth 3): its box is spanned by the corner pixels' points; a column
+    without measurement and a padded view with a far surface count for nothing."""
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, -1] = float("nan")
+    source = random_source(1, 2, SIZE, SIZE)
+    source = dataclasses.replace(source, depth=torch.stack([depth, torch.full((SIZE, SIZE), 50.0)])[None],
+                                 view_mask=torch.tensor([[True, False]]))
+    corners = torch.cat([_points_through_pixel(source, row, col, torch.tensor([3.0])) for row in (0, SIZE - 1) for col in (0, SIZE - 2)], dim=1)
+    low, high = measured_bounds(source)
+    torch.testing.assert_close(low, corners.amin(dim=1), atol=1e-4, rtol=0)
+    torch.testing.assert_close(high, corners.amax(dim=1), atol=1e-4, rtol=0)
+    centre = (low + high) / 2
+    outside = torch.stack([centre, high + 0.05, high + 0.2, low - 0.2], dim=1)  # [1, 4, 3]
+    assert beyond_measured(outside, source, margin=0.1)[0].tolist() == [False, False, True, True]
+    nothing = dataclasses.replace(source, depth=torch.full_like(source.depth, float("nan")))
+    assert not beyond_measured(outside, nothing, margin=0.1).any()
+
+
+def test_backdrop_beyond_measured_paints_the_probe_colour_only_past_the_box_where_no_surface_is_found():
+    """decoder.backdrop_beyond_measured: rays with no measured surface near their rendered depth whose
+    rendered surface lies outside the measured box take the backdrop probe's colour (by its alpha); the
+    others, and depth, opacity and slot probabilities, stay as without it."""
+    torch.manual_seed(0)
+    depth = torch.full((1, 2, 32, 32), 2.5)
+    depth[:, :, :, 16:] = float("nan")  # half of each view measured nothing: the room past the table
+    measured = dataclasses.replace(random_source(1, 2), depth=depth)
+    plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True, backdrop_grid=8)).eval()
+    config = dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, backdrop_beyond_measured=0.0))
+    painting = SlotLifter(config).eval()
+    painting.load_state_dict(plain.state_dict())
+    rays = rays_of_view(measured, 0)
+    with torch.no_grad():
+        encoding = plain.encode_scene(measured)
+        before = plain.render_rays(encoding, rays)
+        after = painting.render_rays(painting.encode_scene(measured), rays)
+        probe = plain._probe_colours(plain.decoder, encoding, rays, None, None, None)[0]
+        _, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+    past = ~found & beyond_measured(rays.origins + rays.directions * before.depth[..., None], measured, 0.0)
+    assert past.any() and not past.all() and probe[3] > 0.1  # both branches below are exercised, and the paint shows
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+    torch.testing.assert_close(after.rgb[~past], before.rgb[~past])
+    torch.testing.assert_close(after.rgb[past], torch.lerp(before.rgb[past], probe[:3].expand_as(before.rgb[past]), probe[3]))
+
+
+def test_backdrop_beyond_measured_needs_the_probe_and_a_margin_of_zero_or_more():
+    decoder = tiny_config(backdrop_grid=4).decoder
+    with pytest.raises(ValueError, match="backdrop_beyond_measured"):
+        dataclasses.replace(decoder, backdrop_beyond_measured=-0.1)
+    with pytest.raises(ValueError, match="backdrop_grid"):
+        dataclasses.replace(decoder, backdrop_grid=0, backdrop_beyond_measured=0.1)
