@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
+from slotlifter_node.geometry.rays import camera_grid_rays, depth_points
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import SourceViews
 
@@ -73,13 +73,9 @@ def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:
     where a scene's views measured nothing. Padded views count for nothing."""
     if source.depth is None:
         raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
-    height, width = source.image_size
-    pixels = pixel_centres(height, width, source.depth.device, source.intrinsics.dtype)
-    origins, directions = pixel_rays(source.intrinsics, source.cam_to_world, pixels)  # [B, V, H*W, 3]
-    # z-depth -> distance along the unit ray: divide by the ray's cosine to the optical axis
-    cosine = (directions * source.cam_to_world[:, :, None, :3, 2]).sum(dim=-1)
+    origins, directions = camera_grid_rays(source.intrinsics, source.cam_to_world, *source.image_size)  # [B, V, H*W, 3]
     depth = source.depth.flatten(2).to(directions.dtype)  # [B, V, H*W]
-    points = origins + directions * (depth / cosine)[..., None]
+    points = depth_points(origins, directions, source.cam_to_world, depth)
     measured = (depth.isfinite() & source.view_mask[:, :, None])[..., None]
     low = points.masked_fill(~measured, float("inf")).flatten(1, 2).amin(dim=1)
     high = points.masked_fill(~measured, float("-inf")).flatten(1, 2).amax(dim=1)
