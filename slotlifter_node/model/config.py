@@ -177,6 +177,14 @@ class DecoderConfig:
     unchanged. No parameters. On the tabletop file (with surface_colour), margin 0.05: val scenes 40-59
     PSNR 28.91 -> 29.37 dB, 60-99 27.52 -> 27.73 (models/slotlifter-tabletop.md, session 40). Not in the paper."""
 
+    surface_source_mean: float | None = None
+    """With `surface_colour`, in evaluation, this share of the colour of a ray whose measured surface the
+    search found is the plain mean of the source pixels that see that point (their measured depth within
+    `SurfaceSearch.agreement` of its z-depth; `measured_depth.mean_source_colour`), the rest the
+    decoder's colour there, None = off. The two err apart (the mean alone: val scenes 40-59 PSNR -0.56 dB), so
+    the mix gains. No parameters. On the tabletop file, share 0.3: val scenes 40-59 PSNR 29.37 -> 29.50 dB,
+    60-99 27.73 -> 27.82 (models/slotlifter-tabletop.md, session 41). Not in the paper."""
+
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own
     density, slot mixture and colour, backdrop probe included); this one then renders only depth,
@@ -199,6 +207,11 @@ class DecoderConfig:
             raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
         if self.backdrop_beyond_measured is not None and not self.backdrop_grid:
             raise ValueError("DecoderConfig.backdrop_beyond_measured paints the backdrop's probe colour: set backdrop_grid > 0 too")
+        if self.surface_source_mean is not None:
+            if not 0.0 < self.surface_source_mean <= 1.0:
+                raise ValueError(f"DecoderConfig.surface_source_mean is a share in (0, 1] (None = off), got {self.surface_source_mean!r}")
+            if not self.surface_colour:
+                raise ValueError("DecoderConfig.surface_source_mean mixes colour at the surface surface_colour finds: set surface_colour too")
 
 
 @dataclass(frozen=True)

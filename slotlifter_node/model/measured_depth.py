@@ -99,9 +99,13 @@ class SurfaceSearch:
     free_space_margin: float = 0.05
     """A point some view measured more than this in front of its surface is empty
     (`measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
+    agreement: float = 0.067
+    """Of z-depth: a source pixel sees the found point when its measured depth lies within this of it
+    (`mean_source_colour`; about tools/psnr_ceiling.py's 2 % at 1 m; 0.03: val scenes 40-59 PSNR the same
+    within 0.001 dB at share 0.3, models/slotlifter-tabletop.run/session41/mean-colour-val40-59.txt)."""
 
     def __post_init__(self) -> None:
-        for name in ("window", "tolerance", "step", "free_space_margin"):
+        for name in ("window", "tolerance", "step", "free_space_margin", "agreement"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
 
@@ -147,6 +151,16 @@ def _best_in_first_run(candidate: Tensor, mismatch: Tensor, first: Tensor) -> Te
     run_end = torch.where(gap_after.any(dim=-1, keepdim=True), gap_after.to(torch.uint8).argmax(dim=-1, keepdim=True), candidate.shape[-1])
     in_run = (index >= first) & (index < run_end)
     return mismatch.masked_fill(~in_run, float("inf")).argmin(dim=-1, keepdim=True)
+
+
+def mean_source_colour(points: Tensor, source: SourceViews, tolerance: float) -> tuple[Tensor, Tensor]:
+    """points [B, N, 3] -> the mean colour [B, N, 3] of the source pixels (bilinear) whose measured depth lies
+    within `tolerance` of the point's z-depth in their view, and [B, N] bool: some pixel does (the colour is 0
+    where none does)."""
+    (colours,), seen = on_measured_surface(points, source, tolerance, [source.images])  # [B, V, N, 3], [B, V, N]
+    weight = seen.to(colours.dtype)[..., None]
+    count = weight.sum(dim=1)  # [B, N, 1]
+    return (colours * weight).sum(dim=1) / count.clamp_min(1.0), count[..., 0] > 0
 
 
 def on_measured_surface(points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:

@@ -22,7 +22,14 @@ from slotlifter_node.model.decoder import PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
-from slotlifter_node.model.measured_depth import SurfaceSearch, beyond_measured, measured_free_space, measured_occlusion, measured_surface_distance
+from slotlifter_node.model.measured_depth import (
+    SurfaceSearch,
+    beyond_measured,
+    mean_source_colour,
+    measured_free_space,
+    measured_occlusion,
+    measured_surface_distance,
+)
 from slotlifter_node.model.render import (
     backdrop_colour,
     background_slot_colour,
@@ -201,7 +208,7 @@ class SlotLifter(nn.Module):
         """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
         depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
         rendered depth (`measured_surface_distance`, best match), the decoder's colour of a point moved
-        there; where `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface
+        there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface
         lies outside the measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8])
         as far as its alpha goes. Depth, opacity and slot probabilities are unchanged."""
         settings = self.config.decoder
@@ -215,6 +222,10 @@ class SlotLifter(nn.Module):
             moved = t.scatter(-1, nearest, distance[..., None])  # ordered still: the nearest sample moved
             at_surface, _ = self._decode(decoder, encoding, rays, moved, keep, box, True, probe, only_sample=nearest[..., 0])
             rgb = torch.where(found[..., None], at_surface.rgb, rgb)
+        if settings.surface_source_mean is not None:
+            points = rays.origins + rays.directions * distance[..., None]  # [B, R, 3]
+            mean, seen = mean_source_colour(points, encoding.source, SurfaceSearch().agreement)
+            rgb = torch.where((found & seen)[..., None], torch.lerp(rgb, mean.to(rgb.dtype), settings.surface_source_mean), rgb)
         if backdrop_margin is not None:
             surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]
             past = ~found & beyond_measured(surface, encoding.source, backdrop_margin)

@@ -1,5 +1,5 @@
 """Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
-decoder.backdrop_beyond_measured): which points the rig's depth empties, which views it says cannot see a point,
+decoder.backdrop_beyond_measured, decoder.surface_source_mean): which points the rig's depth empties, which views it says cannot see a point,
 where it puts the surface, and the box it measured anything in."""
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from slotlifter_node.model.measured_depth import (
     _best_in_first_run,
     beyond_measured,
     measured_bounds,
+    mean_source_colour,
     measured_free_space,
     measured_occlusion,
     measured_surface_distance,
@@ -230,3 +231,54 @@ def test_backdrop_beyond_measured_needs_the_probe_and_a_margin_of_zero_or_more()
         dataclasses.replace(decoder, backdrop_beyond_measured=-0.1)
     with pytest.raises(ValueError, match="backdrop_grid"):
         dataclasses.replace(decoder, backdrop_grid=0, backdrop_beyond_measured=0.1)
+
+
+def test_the_mean_source_colour_averages_only_the_views_whose_measured_depth_agrees():
+    """Two views of one flat colour each, both looking along +z at a point of z-depth 3: a view
+    counts when it measured 3 there (within the tolerance), not when it measured 2 (an occluder) or nothing."""
+    source = random_source(1, 2, SIZE, SIZE)
+    source = dataclasses.replace(source, cam_to_world=source.cam_to_world[:, :1].expand(-1, 2, -1, -1).clone(),
+                                 intrinsics=source.intrinsics[:, :1].expand(-1, 2, -1, -1).clone(),
+                                 images=torch.stack([torch.full((3, SIZE, SIZE), 0.2), torch.full((3, SIZE, SIZE), 0.6)])[None])
+    point = _points_through_pixel(dataclasses.replace(source, depth=torch.full((1, 2, SIZE, SIZE), 3.0)), 8, 8, torch.tensor([3.0]))
+    cases = {(3.0, 3.0): 0.4, (3.0, 2.0): 0.2, (2.0, 3.01): 0.6}
+    for (first, second), expected in cases.items():
+        depth = torch.stack([torch.full((SIZE, SIZE), first), torch.full((SIZE, SIZE), second)])[None]
+        colour, seen = mean_source_colour(point, dataclasses.replace(source, depth=depth), tolerance=0.05)
+        assert seen.item()
+        torch.testing.assert_close(colour[0, 0], torch.full((3,), expected))
+    nothing = dataclasses.replace(source, depth=torch.full((1, 2, SIZE, SIZE), float("nan")))
+    assert not mean_source_colour(point, nothing, tolerance=0.05)[1].any()
+
+
+def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_and_changes_nothing_else():
+    """decoder.surface_source_mean: each ray whose measured surface the search found takes that share of
+    the mean colour of the source pixels that see its surface point; the other rays, and depth, opacity
+    and slot probabilities, stay as with surface_colour alone."""
+    torch.manual_seed(0)
+    measured = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 2.5))
+    surface = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True)).eval()
+    surface = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_colour=True))).eval()
+    mixing = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_source_mean=0.3))).eval()
+    mixing.load_state_dict(surface.state_dict())
+    rays = rays_of_view(measured, 0)
+    with torch.no_grad():
+        before = surface.render_rays(surface.encode_scene(measured), rays)
+        after = mixing.render_rays(mixing.encode_scene(measured), rays)
+        distance, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+        mean, seen = mean_source_colour(rays.origins + rays.directions * distance[..., None], measured, SurfaceSearch().agreement)
+    mixed = found & seen
+    assert mixed.any() and not mixed.all()  # both branches below are exercised
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+    torch.testing.assert_close(after.rgb[~mixed], before.rgb[~mixed])
+    torch.testing.assert_close(after.rgb[mixed], torch.lerp(before.rgb[mixed], mean[mixed], 0.3))
+
+
+def test_surface_source_mean_needs_surface_colour_and_a_share_in_0_1():
+    decoder = dataclasses.replace(tiny_config().decoder, surface_colour=True)
+    for share in (0.0, 1.5):
+        with pytest.raises(ValueError, match="surface_source_mean"):
+            dataclasses.replace(decoder, surface_source_mean=share)
+    with pytest.raises(ValueError, match="surface_colour"):
+        dataclasses.replace(decoder, surface_colour=False, surface_source_mean=0.3)
