@@ -208,9 +208,10 @@ class SlotLifter(nn.Module):
         """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
         depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
         rendered depth (`measured_surface_distance`, best match), the decoder's colour of a point moved
-        there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface
-        lies outside the measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8])
-        as far as its alpha goes. Depth, opacity and slot probabilities are unchanged."""
+        there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where
+        `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface lies outside the
+        measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8]) as far as its alpha
+        goes. Depth, opacity and slot probabilities are unchanged."""
         settings = self.config.decoder
         backdrop_margin = settings.backdrop_beyond_measured if probe is not None else None
         if (not settings.surface_colour and backdrop_margin is None) or self.training or rendered.rgb is None or encoding.source.depth is None:

@@ -1,27 +1,56 @@
-"""Session 41 trial (the second; surface_mean_colour_trial.py the first, one share for every ray): novel-view PSNR (all, and by region) of the shipped file when the rays whose measured surface
-the search found (`decoder.surface_colour`'s rays) take the plain mean of the source pixels that see that point
-(in the image, their measured depth within a tolerance of its z-depth: what tools/psnr_ceiling.py does at the true
-surface) in place of a share of the decoder's blended colour: one share on the foreground, another on the rest, by
-the rendered probability that the ray's surface belongs to an object slot (opacity * (1 - the background slot's)). Rays no view agrees on keep the
-decoder's colour. From one render per view (the rule recolours after rendering).
+"""Session 41 trial: novel-view PSNR (all, and by region) of the shipped file with other tests of which source
+views may lend their colour to the point the surface search found (`decoder.surface_colour`): the shipped
+`decoder.occlusion_margin` (0.3: a view that measured a surface that much nearer is hidden), tighter margins, and
+"agree": only the views whose measured depth there lies within a tolerance of the point's z-depth.
+Every other point (the volume rendering) keeps the shipped test.
 python THIS CKPT START STOP (val scene indices)."""
 import sys
 from pathlib import Path
+import dataclasses
 import numpy as np
 import torch
 sys.path.insert(0, "tools")
+import slotlifter_node.model.slotlifter as sl
 from psnr_ceiling import ModelRenderer, view_ceiling
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, read_view, scene_dir
-from slotlifter_node.model.measured_depth import SurfaceSearch, measured_mismatch, measured_surface_distance
+from slotlifter_node.model.measured_depth import measured_mismatch, measured_occlusion
 from slotlifter_node.training.metrics import psnr
+
+variant = {"test": None}  # None: the shipped test; ("margin", m) or ("agree", t) at the found surface
+original_decode = sl.SlotLifter._decode
+original_visibility = sl.SlotLifter._measured_visibility
+at_surface = {"on": False}
+
+
+def decode(self, *args, **kwargs):
+    at_surface["on"] = kwargs.get("only_sample") is not None
+    try:
+        return original_decode(self, *args, **kwargs)
+    finally:
+        at_surface["on"] = False
+
+
+def visibility(self, samples, points, source):
+    if not at_surface["on"] or variant["test"] is None:
+        return original_visibility(self, samples, points, source)
+    kind, value = variant["test"]
+    if kind == "margin":
+        hidden = measured_occlusion(points, source, value)
+    else:
+        hidden = ~(measured_mismatch(points, source)[1] < value)
+    return dataclasses.replace(samples, visible=samples.visible & ~hidden)
+
+
+sl.SlotLifter._decode = decode
+sl.SlotLifter._measured_visibility = visibility
 
 data = Path("data/tabletop-64")
 renderer = ModelRenderer(Path(sys.argv[1]), data, "val")
 assert renderer.model.config.decoder.surface_colour, "give a file with decoder.surface_colour on"
+assert renderer.model.config.decoder.surface_source_mean is None, "give a file without decoder.surface_source_mean (session 40's)"
 start, stop = int(sys.argv[2]), int(sys.argv[3])
 ids = read_dataset_index(data).splits["val"]
-# (share on the foreground, share on the rest, tolerance in model units of z-depth: the ceiling's 2 % at about 1 m)
-tests = [None] + [(fg, bg, 0.067) for fg, bg in ((0.3, 0.3), (0.5, 0.0), (0.5, 0.15), (0.5, 0.3), (0.7, 0.0), (0.7, 0.15), (0.7, 0.3))]
+tests = [None, ("margin", 0.1), ("margin", 0.05), ("margin", 0.03), ("agree", 0.03), ("agree", 0.015)]
 regions_of_interest = ("all", "object", "seen_table", "unseen_table", "backdrop")
 scene_scores = {t: {r: [] for r in regions_of_interest} for t in tests}
 for index in range(start, stop):
@@ -32,27 +61,14 @@ for index in range(start, stop):
     per_view = {t: {r: [] for r in regions_of_interest} for t in tests}
     with torch.no_grad():
         encoding = renderer.model.encode_scene(scene.source.batched())
-        source = encoding.source
         for view in (v for v in scene.views if v.role == "novel"):
             rays = view.target.rays(renderer.dataset.near, renderer.dataset.far)
-            out = renderer.model.render_rays(encoding, rays, chunk_size=4096)
-            distance, found = measured_surface_distance(rays.origins, rays.directions, out.depth, source, SurfaceSearch(), best_match=True)
-            points = rays.origins + rays.directions * distance[..., None]  # [1, R, 3]
-            (colours,), mismatch = measured_mismatch(points, source, [source.images])  # [1, V, R, 3], [1, V, R]
             truth = read_view(scene_dir(data, ids[index]), cameras[view.name])
             target = torch.from_numpy(truth.rgb.reshape(-1, 3).astype(np.float64) / 255.0)
             regions = view_ceiling(sources, cameras[view.name], truth, 0.02).regions
-            model_rgb = out.rgb[0].double().clamp(0, 1)
             for test in tests:
-                rgb = model_rgb
-                if test is not None:
-                    agree = (mismatch < test[2])[0].double()  # [V, R]
-                    count = agree.sum(dim=0)
-                    mean = (colours[0].double() * agree[..., None]).sum(dim=0) / count.clamp_min(1)[:, None]
-                    foreground = (out.opacity[0] * (1 - out.slot_probs[0, :, 0])).double()  # [R]
-                    share = test[0] * foreground + test[1] * (1 - foreground)
-                    mean = torch.lerp(model_rgb, mean, share[:, None])
-                    rgb = torch.where((found[0] & (count > 0))[:, None], mean, model_rgb)
+                variant["test"] = test
+                rgb = renderer.model.render_rays(encoding, rays, chunk_size=4096).rgb[0].double().clamp(0, 1)
                 per_view[test]["all"].append(psnr(rgb, target))
                 for name in regions_of_interest[1:]:
                     mask = torch.from_numpy(regions[name].reshape(-1))
