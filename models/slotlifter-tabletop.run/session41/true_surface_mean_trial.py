@@ -2,7 +2,9 @@
 (`decoder.surface_source_mean`) below the ceiling on the table? Per region, the novel-view PSNR of the shipped file,
 of the mean read at the searched surface and at the true surface (the view's ground-truth depth), and of the 0.3 mix
 at each; and the searched surface's distance from the true one on the rays the search found.
-python THIS CKPT START STOP (val scene indices; a file without decoder.surface_source_mean, session 40's)."""
+python THIS CKPT START STOP [TOLERANCE STEP] (val scene indices; a file without decoder.surface_source_mean, session
+40's; TOLERANCE STEP: the search's, for the searched surface here, the defaults' otherwise; the decoder's own colour
+keeps the model's search)."""
 import sys
 from pathlib import Path
 import numpy as np
@@ -17,6 +19,8 @@ data = Path("data/tabletop-64")
 renderer = ModelRenderer(Path(sys.argv[1]), data, "val")
 assert renderer.model.config.decoder.surface_source_mean is None, "give a file without decoder.surface_source_mean (session 40's)"
 start, stop = int(sys.argv[2]), int(sys.argv[3])
+search = SurfaceSearch(tolerance=float(sys.argv[4]), step=float(sys.argv[5])) if len(sys.argv) > 5 else SurfaceSearch()
+print(search)
 ids = read_dataset_index(data).splits["val"]
 variants = ("model", "mean at searched", "mean at true", "mix at searched", "mix at true")
 # seen_table split further: the found rays whose searched surface lies within 0.01 of the true one, and beyond
@@ -35,7 +39,7 @@ for index in range(start, stop):
         for view in (v for v in scene.views if v.role == "novel"):
             rays = view.target.rays(renderer.dataset.near, renderer.dataset.far)
             out = renderer.model.render_rays(encoding, rays, chunk_size=4096)
-            distance, found = measured_surface_distance(rays.origins, rays.directions, out.depth, encoding.source, SurfaceSearch(), best_match=True)
+            distance, found = measured_surface_distance(rays.origins, rays.directions, out.depth, encoding.source, search, best_match=True)
             truth = read_view(scene_dir(data, ids[index]), cameras[view.name])
             true_points = torch.from_numpy(meta.scene_box.points_to_model(surface_points(cameras[view.name], truth.depth))).float()[None]
             searched_points = rays.origins + rays.directions * distance[..., None]
