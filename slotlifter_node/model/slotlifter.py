@@ -216,7 +216,8 @@ class SlotLifter(nn.Module):
         backdrop_margin = settings.backdrop_beyond_measured if probe is not None else None
         if (not settings.surface_colour and backdrop_margin is None) or self.training or rendered.rgb is None or encoding.source.depth is None:
             return rendered
-        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, SurfaceSearch(), best_match=True)
+        search = SurfaceSearch()
+        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, search, best_match=True)
         rgb = rendered.rgb
         if settings.surface_colour:
             nearest = (t - distance[..., None]).abs().argmin(dim=-1, keepdim=True)  # [B, R, 1]
@@ -225,7 +226,7 @@ class SlotLifter(nn.Module):
             rgb = torch.where(found[..., None], at_surface.rgb, rgb)
         if settings.surface_source_mean is not None:
             points = rays.origins + rays.directions * distance[..., None]  # [B, R, 3]
-            mean, seen = mean_source_colour(points, encoding.source, SurfaceSearch().agreement)
+            mean, seen = mean_source_colour(points, encoding.source, search.agreement)
             rgb = torch.where((found & seen)[..., None], torch.lerp(rgb, mean.to(rgb.dtype), settings.surface_source_mean), rgb)
         if backdrop_margin is not None:
             surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]

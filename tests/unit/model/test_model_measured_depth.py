@@ -1,6 +1,6 @@
 """Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
-decoder.backdrop_beyond_measured, decoder.surface_source_mean): which points the rig's depth empties, which views it says cannot see a point,
-where it puts the surface, and the box it measured anything in."""
+decoder.backdrop_beyond_measured, decoder.surface_source_mean): which points the rig's depth empties, which views it
+says cannot see a point, where it puts the surface, the box it measured anything in, and the colour its pixels agree on."""
 
 from __future__ import annotations
 
@@ -240,7 +240,7 @@ def test_the_mean_source_colour_averages_only_the_views_whose_measured_depth_agr
     source = dataclasses.replace(source, cam_to_world=source.cam_to_world[:, :1].expand(-1, 2, -1, -1).clone(),
                                  intrinsics=source.intrinsics[:, :1].expand(-1, 2, -1, -1).clone(),
                                  images=torch.stack([torch.full((3, SIZE, SIZE), 0.2), torch.full((3, SIZE, SIZE), 0.6)])[None])
-    point = _points_through_pixel(dataclasses.replace(source, depth=torch.full((1, 2, SIZE, SIZE), 3.0)), 8, 8, torch.tensor([3.0]))
+    point = _points_through_pixel(source, 8, 8, torch.tensor([3.0]))
     cases = {(3.0, 3.0): 0.4, (3.0, 2.0): 0.2, (2.0, 3.01): 0.6}
     for (first, second), expected in cases.items():
         depth = torch.stack([torch.full((SIZE, SIZE), first), torch.full((SIZE, SIZE), second)])[None]
@@ -257,8 +257,8 @@ def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_a
     and slot probabilities, stay as with surface_colour alone."""
     torch.manual_seed(0)
     measured = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 2.5))
-    surface = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True)).eval()
-    surface = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_colour=True))).eval()
+    config = tiny_config(beyond_paper=True, colour_blending=True)
+    surface = SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, surface_colour=True))).eval()
     mixing = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_source_mean=0.3))).eval()
     mixing.load_state_dict(surface.state_dict())
     rays = rays_of_view(measured, 0)
