@@ -137,24 +137,30 @@ def main() -> None:
     rows = []
     for offset, scene_id in enumerate(scene_ids):
         meta = read_scene_meta(scene_dir(args.data, scene_id))
-        views = {c.name: (c, read_view(scene_dir(args.data, scene_id), c)) for c in meta.cameras}
-        sources = [views[c.name] for c in meta.source_cameras]
         rendered = renderer.novel_views(args.start + offset, meta) if renderer else {}
-        per_view = []
-        for camera, role in zip(meta.cameras, meta.roles):
-            if role != "novel":
-                continue
-            ceiling = view_ceiling(sources, *views[camera.name], args.tolerance)
-            row = _view_row(ceiling, views[camera.name][1], rendered.get(camera.name, (None,))[0])
-            if camera.name in rendered:
-                # the same re-projection through the model's own depth: its geometry, perfect colour blending
-                row["reprojected_model_depth_psnr"] = view_ceiling(sources, *views[camera.name], args.tolerance, rendered[camera.name][1]).psnr
-            per_view.append(row)
-        rows.append({key: float(np.nanmean([row[key] for row in per_view])) for key in per_view[0]})
+        rows.append(scene_row(args.data, scene_id, meta, rendered, args.tolerance))
         print(f"{scene_id}: " + ", ".join(f"{k} {v:.3f}" for k, v in rows[-1].items()), flush=True)
     print(f"\nmean over {len(rows)} {args.split} scenes (per image, then per scene):")
     for key in rows[0]:
         print(f"| {key} | {np.nanmean([row[key] for row in rows]):.3f} |")
+
+
+def scene_row(data: Path, scene_id: str, meta: SceneMeta, rendered: dict[str, tuple[np.ndarray, np.ndarray]], tolerance: float) -> dict[str, float]:
+    """One scene's ceiling and, for the novel views in `rendered` (as `ModelRenderer.novel_views`), the model's
+    PSNR in all and by region: each a mean over the scene's novel views (NaN-skipping: a view may lack a region)."""
+    views = {c.name: (c, read_view(scene_dir(data, scene_id), c)) for c in meta.cameras}
+    sources = [views[c.name] for c in meta.source_cameras]
+    per_view = []
+    for camera, role in zip(meta.cameras, meta.roles):
+        if role != "novel":
+            continue
+        ceiling = view_ceiling(sources, *views[camera.name], tolerance)
+        row = _view_row(ceiling, views[camera.name][1], rendered.get(camera.name, (None,))[0])
+        if camera.name in rendered:
+            # the same re-projection through the model's own depth: its geometry, perfect colour blending
+            row["reprojected_model_depth_psnr"] = view_ceiling(sources, *views[camera.name], tolerance, rendered[camera.name][1]).psnr
+        per_view.append(row)
+    return {key: float(np.nanmean([row[key] for row in per_view])) for key in per_view[0]}
 
 
 def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | None) -> dict[str, float]:

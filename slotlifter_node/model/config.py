@@ -93,6 +93,42 @@ class LiftingConfig:
 
 
 @dataclass(frozen=True)
+class SurfaceSearch:
+    """How `measured_depth.measured_surface_distance` looks for the measured surface along a ray (model units).
+    Chosen on val scenes 10-39 (64 samples per ray, the session 33 file, `tools/refinement_sweep.py`,
+    session 34 of the model card), scored by the NV-FG-ARI of the masks carried over to it."""
+
+    window: float = 0.8
+    """Along the ray either side of the rendered distance searched (0.4: NV-FG-ARI 0.839, against 0.841)."""
+    tolerance: float = 0.015
+    """Of z-depth: a point lies on a view's measured surface within this of it (0.01 / 0.02: NV-FG-ARI
+    0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here)."""
+    step: float = 0.01
+    """Between the points searched along the ray (below the tolerance, so that no surface falls
+    between two of them)."""
+    free_space_margin: float = 0.05
+    """A point some view measured more than this in front of its surface is empty
+    (`measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
+    agreement: float = 0.067
+    """Of z-depth: a source pixel sees the found point when its measured depth lies within this of it
+    (`measured_depth.mean_source_colour`; about tools/psnr_ceiling.py's 2 % at 1 m; 0.03: val scenes 40-59 PSNR the same
+    within 0.001 dB at share 0.3, models/slotlifter-tabletop.run/session41/mean-colour-val40-59.txt)."""
+    depth_edge: float | None = None
+    """`measured_depth.measured_mismatch`'s: where a view's depth spans more than this around a projection, read
+    its nearest pixel, not a blend across the silhouette (None: bilinear everywhere; with refine, 0.1 on the tabletop
+    file: val scenes 40-49 PSNR +0.11 dB, models/slotlifter-tabletop.run/session42/refine-edge-val40-49.txt)."""
+    refine: bool = False
+    """Move the found point between its neighbours on the ray to where the mismatch, V-shaped about the surface,
+    would be zero (`measured_depth._refined_offset`): the search's step alone leaves it up to half a step off
+    (alone, on the tabletop file: val scenes 40-49 PSNR +0.014 dB)."""
+
+    def __post_init__(self) -> None:
+        for name in ("window", "tolerance", "step", "free_space_margin", "agreement", "depth_edge"):
+            if getattr(self, name) is not None and not getattr(self, name) > 0:
+                raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
 class DecoderConfig:
     """Allocation transformer, point-slot mapping, slot density and colour MLP (spec section 3)."""
 
@@ -184,6 +220,11 @@ class DecoderConfig:
     decoder's colour there, None = off. The two err apart (the mean alone: val scenes 40-59 PSNR -0.56 dB), so
     the mix gains. No parameters. On the tabletop file, share 0.3: val scenes 40-59 PSNR 29.37 -> 29.50 dB,
     60-99 27.73 -> 27.82 (models/slotlifter-tabletop.md, session 41). Not in the paper."""
+    surface_search: SurfaceSearch = field(default_factory=SurfaceSearch)
+    """How `surface_colour`, `surface_source_mean` and `backdrop_beyond_measured` look for the measured surface
+    along a ray (the default: the masks' search, chosen for them). No parameters. On the tabletop file, tolerance
+    0.003, step 0.0025, depth_edge 0.1 and refine: val scenes 40-59 PSNR 29.50 -> 29.83 dB (models/slotlifter-tabletop.md,
+    session 42); tolerances that fine need depth as exact as the simulator's, a real sensor's its noise."""
 
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own

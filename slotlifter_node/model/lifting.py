@@ -49,9 +49,9 @@ def sample_views(
     return ViewSamples(torch.cat([rgb, feats], dim=-1), visible, cosine)
 
 
-def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tuple[list[Tensor], Tensor, Tensor]:
-    """Per-view maps [B, V, C, h, w] (each at any resolution), bilinearly sampled at the
-    projections of points [B, N, 3], projecting only once: values [B, V, N, C] per map,
+def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor], mode: str = "bilinear") -> tuple[list[Tensor], Tensor, Tensor]:
+    """Per-view maps [B, V, C, h, w] (each at any resolution), sampled (`mode`: grid_sample's "bilinear" or
+    "nearest") at the projections of points [B, N, 3], projecting only once: values [B, V, N, C] per map,
     visibility [B, V, N] as in `sample_views`, and the points' z-depth [B, V, N] in each view."""
     height, width = source.image_size
     uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2], [B, V, N]
@@ -60,13 +60,13 @@ def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor]) -> tupl
     # u = col + 0.5 maps to 2u/W - 1: the +0.5 convention of our cameras, for any map resolution.
     scale = torch.tensor([2.0 / width, 2.0 / height], device=uv.device, dtype=uv.dtype)
     grid = (uv * scale - 1.0).flatten(0, 1)[:, :, None, :]  # [B*V, N, 1, 2]
-    values = [_bilinear(m.flatten(0, 1).to(grid.dtype), grid).unflatten(0, (source.batch_size, source.num_views)) for m in maps]
+    values = [_grid_sample(m.flatten(0, 1).to(grid.dtype), grid, mode).unflatten(0, (source.batch_size, source.num_views)) for m in maps]
     return values, visible, z
 
 
-def _bilinear(maps: Tensor, grid: Tensor) -> Tensor:
+def _grid_sample(maps: Tensor, grid: Tensor, mode: str) -> Tensor:
     """maps [M, C, H, W], grid [M, N, 1, 2] -> [M, N, C]."""
-    sampled = F.grid_sample(maps, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+    sampled = F.grid_sample(maps, grid, mode=mode, padding_mode="zeros", align_corners=False)
     return sampled[..., 0].transpose(1, 2)
 
 

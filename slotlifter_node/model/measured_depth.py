@@ -10,13 +10,12 @@ paper, which has RGB only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
 from slotlifter_node.geometry.rays import camera_grid_rays, depth_points
+from slotlifter_node.model.config import SurfaceSearch
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import SourceViews
 
@@ -82,34 +81,6 @@ def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:
     return low, high
 
 
-@dataclass(frozen=True)
-class SurfaceSearch:
-    """How `measured_surface_distance` looks for the measured surface along a ray (model units).
-    Chosen on val scenes 10-39 (64 samples per ray, the session 33 file, `tools/refinement_sweep.py`,
-    session 34 of the model card), scored by the NV-FG-ARI of the masks carried over to it."""
-
-    window: float = 0.8
-    """Along the ray either side of the rendered distance searched (0.4: NV-FG-ARI 0.839, against 0.841)."""
-    tolerance: float = 0.015
-    """Of z-depth: a point lies on a view's measured surface within this of it (0.01 / 0.02: NV-FG-ARI
-    0.829 / 0.839, NV-ARI 0.851 / 0.836, against 0.842 here)."""
-    step: float = 0.01
-    """Between the points searched along the ray (below the tolerance, so that no surface falls
-    between two of them)."""
-    free_space_margin: float = 0.05
-    """A point some view measured more than this in front of its surface is empty
-    (`measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
-    agreement: float = 0.067
-    """Of z-depth: a source pixel sees the found point when its measured depth lies within this of it
-    (`mean_source_colour`; about tools/psnr_ceiling.py's 2 % at 1 m; 0.03: val scenes 40-59 PSNR the same
-    within 0.001 dB at share 0.3, models/slotlifter-tabletop.run/session41/mean-colour-val40-59.txt)."""
-
-    def __post_init__(self) -> None:
-        for name in ("window", "tolerance", "step", "free_space_margin", "agreement"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
-
-
 def measured_surface_distance(
     origins: Tensor, directions: Tensor, rendered: Tensor, source: SourceViews, search: SurfaceSearch, chunk_size: int = 4096,
     *, best_match: bool = False,
@@ -134,13 +105,32 @@ def measured_surface_distance(
     offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
     distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
     points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
-    mismatch = measured_mismatch(points, source)[1].min(dim=1).values  # [B, N*S] the best view's
+    mismatch = measured_mismatch(points, source, depth_edge=search.depth_edge)[1].min(dim=1).values  # [B, N*S] the best view's
     candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin)).unflatten(1, distances.shape[1:])
     found = candidate.any(dim=-1)
     pick = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)  # the first candidate
+    mismatch = mismatch.unflatten(1, distances.shape[1:])  # [B, N, S]
     if best_match:
-        pick = _best_in_first_run(candidate, mismatch.unflatten(1, distances.shape[1:]), pick)
-    return torch.where(found, distances.gather(-1, pick)[..., 0], rendered), found
+        pick = _best_in_first_run(candidate, mismatch, pick)
+    distance = distances.gather(-1, pick)[..., 0]
+    if search.refine:
+        distance = distance + _refined_offset(mismatch, pick, step)
+    return torch.where(found, distance, rendered), found
+
+
+def _refined_offset(mismatch: Tensor, pick: Tensor, step: float) -> Tensor:
+    """mismatch [B, N, S] along each ray, pick [B, N, 1] -> [B, N] the offset from the picked sample, within a
+    step, to the zero of the V through it and its better neighbour (the mismatch near a surface grows with the
+    distance from it, the same slope either side); 0 where a neighbour is off the ray or no view sees it."""
+    last = mismatch.shape[-1] - 1
+    at = mismatch.gather(-1, pick)[..., 0]
+    before = mismatch.gather(-1, (pick - 1).clamp_min(0))[..., 0].masked_fill(pick[..., 0] == 0, float("inf"))
+    after = mismatch.gather(-1, (pick + 1).clamp_max(last))[..., 0].masked_fill(pick[..., 0] == last, float("inf"))
+    toward_after = after < before
+    neighbour = torch.where(toward_after, after, before)
+    offset = step * at / (at + neighbour).clamp_min(1e-12)
+    offset = torch.where(toward_after, offset, -offset)
+    return torch.where(torch.isfinite(neighbour) & torch.isfinite(at), offset, torch.zeros_like(offset))
 
 
 def _best_in_first_run(candidate: Tensor, mismatch: Tensor, first: Tensor) -> Tensor:
@@ -153,28 +143,50 @@ def _best_in_first_run(candidate: Tensor, mismatch: Tensor, first: Tensor) -> Te
     return mismatch.masked_fill(~in_run, float("inf")).argmin(dim=-1, keepdim=True)
 
 
-def mean_source_colour(points: Tensor, source: SourceViews, tolerance: float) -> tuple[Tensor, Tensor]:
-    """points [B, N, 3] -> the mean colour [B, N, 3] of the source pixels (bilinear) whose measured depth lies
-    within `tolerance` of the point's z-depth in their view, and [B, N] bool: some pixel does (the colour is 0
-    where none does)."""
-    (colours,), seen = on_measured_surface(points, source, tolerance, [source.images])  # [B, V, N, 3], [B, V, N]
+def mean_source_colour(points: Tensor, source: SourceViews, tolerance: float, depth_edge: float | None = None) -> tuple[Tensor, Tensor]:
+    """points [B, N, 3] -> the mean colour [B, N, 3] of the source pixels (bilinear; `measured_mismatch`'s
+    depth_edge) whose measured depth lies within `tolerance` of the point's z-depth in their view, and [B, N]
+    bool: some pixel does (the colour is 0 where none does)."""
+    (colours,), seen = on_measured_surface(points, source, tolerance, [source.images], depth_edge)  # [B, V, N, 3], [B, V, N]
     weight = seen.to(colours.dtype)[..., None]
     count = weight.sum(dim=1)  # [B, N, 1]
     return (colours * weight).sum(dim=1) / count.clamp_min(1.0), count[..., 0] > 0
 
 
-def on_measured_surface(points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
+def on_measured_surface(
+    points: Tensor, source: SourceViews, tolerance: float, maps: list[Tensor] = (), depth_edge: float | None = None,
+) -> tuple[list[Tensor], Tensor]:
     """points [B, N, 3] -> `maps` sampled there ([B, V, N, C] each, as `sample_maps`) and [B, V, N]
     bool: the point's z-depth in view v is within `tolerance` of the depth v measured there (never
-    where it measured none)."""
-    sampled, mismatch = measured_mismatch(points, source, maps)
+    where it measured none; depth_edge as `measured_mismatch`'s)."""
+    sampled, mismatch = measured_mismatch(points, source, maps, depth_edge)
     return sampled, mismatch < tolerance
 
 
-def measured_mismatch(points: Tensor, source: SourceViews, maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor]:
+def measured_mismatch(points: Tensor, source: SourceViews, maps: list[Tensor] = (), depth_edge: float | None = None) -> tuple[list[Tensor], Tensor]:
     """points [B, N, 3] -> `maps` sampled there (as `sample_maps`) and [B, V, N] how far (model
     units of z-depth) each point lies from the surface view v measured at its projection; inf
-    where the view does not see the point or measured nothing there."""
-    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, source.depth[:, :, None]])
+    where the view does not see the point or measured nothing there. depth_edge: where the depth of
+    the 3x3 pixels around the projection spans more than this (a silhouette), the depth and the maps
+    are read from the nearest pixel, not bilinearly: a blend of the near and the far
+    depth there is a surface in the air, and a blend of their colours belongs to neither (None: bilinear
+    everywhere)."""
+    depth = source.depth[:, :, None]
+    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, depth])
+    if depth_edge is not None:
+        (*sharp, nearest, span), _, _ = sample_maps(points, source, [*maps, depth, _depth_span(source.depth)], mode="nearest")
+        at_edge = span > depth_edge  # [B, V, N, 1]
+        sampled = [torch.where(at_edge, s, b) for s, b in zip(sharp, sampled)]
+        measured = torch.where(at_edge, nearest, measured)
     mismatch = (z - measured[..., 0]).abs()
     return sampled, mismatch.masked_fill(~visible | mismatch.isnan(), float("inf"))
+
+
+def _depth_span(depth: Tensor) -> Tensor:
+    """depth [B, V, H, W] -> [B, V, 1, H, W] max minus min over each pixel's 3x3 neighbourhood; NaN where any
+    of them measured nothing (a hole's rim is no edge: read bilinearly, it stays unmeasured, so that the search
+    puts no surface where a view saw past the table; read from the nearest pixel, the backdrop lost 0.56 dB on val
+    scenes 40-49 and 0.21 on 50-59, models/slotlifter-tabletop.md, session 42)."""
+    flat = depth.flatten(0, 1)[:, None]
+    span = F.max_pool2d(flat, 3, stride=1, padding=1) + F.max_pool2d(-flat, 3, stride=1, padding=1)  # max_pool2d keeps NaN
+    return span.unflatten(0, depth.shape[:2])

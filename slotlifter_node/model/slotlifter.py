@@ -23,7 +23,6 @@ from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
 from slotlifter_node.model.measured_depth import (
-    SurfaceSearch,
     beyond_measured,
     mean_source_colour,
     measured_free_space,
@@ -207,7 +206,7 @@ class SlotLifter(nn.Module):
     ) -> RenderOutput:
         """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
         depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
-        rendered depth (`measured_surface_distance`, best match), the decoder's colour of a point moved
+        rendered depth (`measured_surface_distance` with `decoder.surface_search`, best match), the decoder's colour of a point moved
         there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where
         `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface lies outside the
         measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8]) as far as its alpha
@@ -216,7 +215,7 @@ class SlotLifter(nn.Module):
         backdrop_margin = settings.backdrop_beyond_measured if probe is not None else None
         if (not settings.surface_colour and backdrop_margin is None) or self.training or rendered.rgb is None or encoding.source.depth is None:
             return rendered
-        search = SurfaceSearch()
+        search = settings.surface_search
         distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, search, best_match=True)
         rgb = rendered.rgb
         if settings.surface_colour:
@@ -226,7 +225,7 @@ class SlotLifter(nn.Module):
             rgb = torch.where(found[..., None], at_surface.rgb, rgb)
         if settings.surface_source_mean is not None:
             points = rays.origins + rays.directions * distance[..., None]  # [B, R, 3]
-            mean, seen = mean_source_colour(points, encoding.source, search.agreement)
+            mean, seen = mean_source_colour(points, encoding.source, search.agreement, search.depth_edge)
             rgb = torch.where((found & seen)[..., None], torch.lerp(rgb, mean.to(rgb.dtype), settings.surface_source_mean), rgb)
         if backdrop_margin is not None:
             surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]

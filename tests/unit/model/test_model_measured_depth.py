@@ -1,5 +1,5 @@
 """Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
-decoder.backdrop_beyond_measured, decoder.surface_source_mean): which points the rig's depth empties, which views it
+decoder.backdrop_beyond_measured, decoder.surface_source_mean, decoder.surface_search): which points the rig's depth empties, which views it
 says cannot see a point, where it puts the surface, the box it measured anything in, and the colour its pixels agree on."""
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from slotlifter_node.model.measured_depth import (
     measured_bounds,
     mean_source_colour,
     measured_free_space,
+    measured_mismatch,
     measured_occlusion,
     measured_surface_distance,
 )
@@ -32,8 +33,8 @@ def _one_view_with_depth(depth: torch.Tensor):
     return dataclasses.replace(source, depth=depth[None, None].clone())
 
 
-def _points_through_pixel(source, row: int, col: int, z: torch.Tensor) -> torch.Tensor:
-    """[1, N, 3] points on the ray of pixel (row, col) of view 0 at z-depths z [N]."""
+def _points_through_pixel(source, row: float, col: float, z: torch.Tensor) -> torch.Tensor:
+    """[1, N, 3] points on the ray of pixel (row, col) of view 0 at z-depths z [N] (a fraction: between pixels)."""
     k, pose = source.intrinsics[0, 0], source.cam_to_world[0, 0]
     pixel = torch.tensor([(col + 0.5 - k[0, 2]) / k[0, 0], (row + 0.5 - k[1, 2]) / k[1, 1], 1.0])
     camera_points = pixel[None] * z[:, None]
@@ -157,11 +158,17 @@ def test_surface_colour_recolours_only_the_rays_with_a_measured_surface_and_chan
     assert surface._with_measured_colour(surface.decoder, None, rays, None, before, None, None, None) is before
 
 
+def _ray_along_pixel(source, row: int, col: int) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """The ray of pixel (row, col) of view 0 from its point at z-depth 1: origins, directions [1, 1, 3], and the
+    distance along it per unit of z-depth."""
+    points = _points_through_pixel(source, row, col, torch.tensor([1.0, 2.0]))
+    per_unit_z = (points[0, 1] - points[0, 0]).norm().item()
+    return points[:, :1], (points[:, 1:] - points[:, :1]) / per_unit_z, per_unit_z
+
+
 def test_the_best_match_lies_on_the_surface_and_the_first_candidate_in_front_of_it():
     source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
-    points = _points_through_pixel(source, 8, 8, torch.tensor([1.0, 2.0]))  # [1, 2, 3] on the pixel's ray
-    per_unit_z = (points[0, 1] - points[0, 0]).norm().item()  # distance along the ray per unit of z-depth
-    origins, directions = points[:, :1], (points[:, 1:] - points[:, :1]) / per_unit_z
+    origins, directions, per_unit_z = _ray_along_pixel(source, 8, 8)
     surface = 2.0 * per_unit_z  # the measured z-depth 3, two units past the origin's 1
     rendered = torch.tensor([[surface - 0.3]])  # short of it, inside the window
     search = SurfaceSearch()
@@ -170,6 +177,45 @@ def test_the_best_match_lies_on_the_surface_and_the_first_candidate_in_front_of_
     assert found.all()
     assert abs(best.item() - surface) <= search.step / 2 + 1e-5
     assert first.item() < surface - search.step / 2
+
+
+@pytest.mark.parametrize("short_by", [0.303, 0.297, 0.2975])
+def test_refine_puts_the_found_point_on_the_surface_between_the_search_steps(short_by):
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    origins, directions, per_unit_z = _ray_along_pixel(source, 8, 8)
+    surface = 2.0 * per_unit_z
+    rendered = torch.tensor([[surface - short_by]])  # the surface off the search's grid of steps
+    coarse, _ = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch(), best_match=True)
+    refined, found = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch(refine=True), best_match=True)
+    assert found.all()
+    assert abs(coarse.item() - surface) > 1e-3
+    assert abs(refined.item() - surface) < 1e-4
+
+
+def test_depth_edge_reads_a_silhouette_from_the_nearest_pixel_not_a_surface_in_the_air():
+    """Columns left of 8 measured 2, the rest 3: bilinearly, a point between columns 7 and 8 at z-depth 2.5
+    lies on the measured surface; read from the nearest pixel it lies half a unit off either."""
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, :8] = 2.0
+    source = _one_view_with_depth(depth)
+    in_the_air = _points_through_pixel(source, 8, 7.5, torch.tensor([2.5]))
+    assert measured_mismatch(in_the_air, source)[1].item() < 1e-4
+    torch.testing.assert_close(measured_mismatch(in_the_air, source, depth_edge=0.1)[1], torch.full((1, 1, 1), 0.5))
+    smooth = _points_through_pixel(source, 8, 3.5, torch.tensor([2.0]))  # between two pixels of one surface
+    (colour,), _ = measured_mismatch(smooth, source, [source.images], depth_edge=0.1)
+    (bilinear,), _ = measured_mismatch(smooth, source, [source.images])
+    torch.testing.assert_close(colour, bilinear)  # away from an edge the maps are read bilinearly still
+
+
+def test_depth_edge_leaves_a_hole_s_rim_unmeasured():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, 8:] = float("nan")
+    depth[:, :4] = 2.0  # an edge beside the hole's rim, not in its neighbourhood
+    source = _one_view_with_depth(depth)
+    rim = _points_through_pixel(source, 8, 7.4, torch.tensor([3.0]))  # on pixel 7, its bilinear footprint in the hole
+    assert measured_mismatch(rim, source, depth_edge=0.1)[1].isinf().all()
+    edge = _points_through_pixel(source, 8, 3.4, torch.tensor([3.0]))  # on pixel 3 (depth 2) beside pixel 4 (depth 3)
+    assert measured_mismatch(edge, source, depth_edge=0.1)[1].item() == pytest.approx(1.0)
 
 
 def test_the_best_match_is_taken_within_the_nearest_run_of_candidates_only():
@@ -251,22 +297,24 @@ def test_the_mean_source_colour_averages_only_the_views_whose_measured_depth_agr
     assert not mean_source_colour(point, nothing, tolerance=0.05)[1].any()
 
 
-def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_and_changes_nothing_else():
-    """decoder.surface_source_mean: each ray whose measured surface the search found takes that share of
-    the mean colour of the source pixels that see its surface point; the other rays, and depth, opacity
-    and slot probabilities, stay as with surface_colour alone."""
+@pytest.mark.parametrize("search", [SurfaceSearch(), SurfaceSearch(tolerance=0.003, step=0.0025, depth_edge=0.1, refine=True)])
+def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_and_changes_nothing_else(search):
+    """decoder.surface_source_mean: each ray whose measured surface the search (decoder.surface_search) found
+    takes that share of the mean colour of the source pixels that see its surface point; the other rays, and
+    depth, opacity and slot probabilities, stay as with surface_colour alone."""
     torch.manual_seed(0)
     measured = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 2.5))
     config = tiny_config(beyond_paper=True, colour_blending=True)
-    surface = SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, surface_colour=True))).eval()
+    decoder = dataclasses.replace(config.decoder, surface_colour=True, surface_search=search)
+    surface = SlotLifter(dataclasses.replace(config, decoder=decoder)).eval()
     mixing = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_source_mean=0.3))).eval()
     mixing.load_state_dict(surface.state_dict())
     rays = rays_of_view(measured, 0)
     with torch.no_grad():
         before = surface.render_rays(surface.encode_scene(measured), rays)
         after = mixing.render_rays(mixing.encode_scene(measured), rays)
-        distance, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
-        mean, seen = mean_source_colour(rays.origins + rays.directions * distance[..., None], measured, SurfaceSearch().agreement)
+        distance, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, search, best_match=True)
+        mean, seen = mean_source_colour(rays.origins + rays.directions * distance[..., None], measured, search.agreement, search.depth_edge)
     mixed = found & seen
     assert mixed.any() and not mixed.all()  # both branches below are exercised
     for name in ("depth", "opacity", "slot_probs"):
@@ -282,3 +330,9 @@ def test_surface_source_mean_needs_surface_colour_and_a_share_in_0_1():
             dataclasses.replace(decoder, surface_source_mean=share)
     with pytest.raises(ValueError, match="surface_colour"):
         dataclasses.replace(decoder, surface_colour=False, surface_source_mean=0.3)
+
+
+def test_a_search_setting_out_of_range_is_refused_by_name():
+    for name in ("tolerance", "step", "depth_edge"):
+        with pytest.raises(ValueError, match=f"SurfaceSearch.{name}"):
+            SurfaceSearch(**{name: 0.0})
