@@ -42,7 +42,9 @@ fine, finer, finest = {"tolerance": 0.008, "step": 0.005}, {"tolerance": 0.005, 
 edge = {"refine": True, "depth_edge": 0.1}
 variants = {"as shipped": {}, "refine": {"refine": True}, "refine edge 0.1": edge | {"rims": "nearest"},
             "refine edge 0.1 fine": edge | fine | {"rims": "nearest"}, "refine edge 0.1 fine, rims bilinear": edge | fine,
-            "refine edge 0.1 finer, rims bilinear": edge | finer, "refine edge 0.1 finest, rims bilinear": edge | finest}
+            "refine edge 0.1 finer, rims bilinear": edge | finer, "refine edge 0.1 finest, rims bilinear": edge | finest,
+            # "share": decoder.surface_source_mean instead of the file's (not a SurfaceSearch setting)
+            "finest, share 0.5": edge | finest | {"share": 0.5}, "finest, share 0.4": edge | finest | {"share": 0.4}}
 if len(sys.argv) > 4:  # a choice of them, separated by ";"
     variants = {name: variants[name] for name in sys.argv[4].split(";")}
 columns = ("model_psnr", "model_psnr_on_object", "model_psnr_on_seen_table", "model_psnr_on_unseen_table", "model_psnr_on_backdrop")
@@ -52,8 +54,10 @@ for index in range(start, stop):
     for name, settings in variants.items():
         settings = dict(settings)
         measured_depth._depth_span = rims_nearest_span if settings.pop("rims", None) == "nearest" else rims_bilinear_span
+        share = settings.pop("share", shipped.decoder.surface_source_mean)
         search = dataclasses.replace(shipped.decoder.surface_search, **settings)
-        renderer.model.config = dataclasses.replace(shipped, decoder=dataclasses.replace(shipped.decoder, surface_search=search))
+        decoder = dataclasses.replace(shipped.decoder, surface_search=search, surface_source_mean=share)
+        renderer.model.config = dataclasses.replace(shipped, decoder=decoder)
         with torch.no_grad():
             row = scene_row(data, ids[index], meta, renderer.novel_views(index, meta), 0.02)
         for c in columns:
