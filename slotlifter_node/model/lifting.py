@@ -49,10 +49,11 @@ def sample_views(
     return ViewSamples(torch.cat([rgb, feats], dim=-1), visible, cosine)
 
 
-def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor], mode: str = "bilinear") -> tuple[list[Tensor], Tensor, Tensor]:
-    """Per-view maps [B, V, C, h, w] (each at any resolution), sampled (`mode`: grid_sample's "bilinear" or
-    "nearest") at the projections of points [B, N, 3], projecting only once: values [B, V, N, C] per map,
-    visibility [B, V, N] as in `sample_views`, and the points' z-depth [B, V, N] in each view."""
+def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor], nearest_maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor, Tensor]:
+    """Per-view maps [B, V, C, h, w] (each at any resolution), bilinearly sampled at the projections of
+    points [B, N, 3], and `nearest_maps` read from the nearest pixel there, projecting only once: values
+    [B, V, N, C] per map (maps, then nearest_maps), visibility [B, V, N] as in `sample_views`, and the
+    points' z-depth [B, V, N] in each view."""
     height, width = source.image_size
     uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2], [B, V, N]
     visible = in_image(uv, z, height, width) & source.view_mask[..., None]
@@ -60,7 +61,8 @@ def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor], mode: s
     # u = col + 0.5 maps to 2u/W - 1: the +0.5 convention of our cameras, for any map resolution.
     scale = torch.tensor([2.0 / width, 2.0 / height], device=uv.device, dtype=uv.dtype)
     grid = (uv * scale - 1.0).flatten(0, 1)[:, :, None, :]  # [B*V, N, 1, 2]
-    values = [_grid_sample(m.flatten(0, 1).to(grid.dtype), grid, mode).unflatten(0, (source.batch_size, source.num_views)) for m in maps]
+    modes = [("bilinear", m) for m in maps] + [("nearest", m) for m in nearest_maps]
+    values = [_grid_sample(m.flatten(0, 1).to(grid.dtype), grid, mode).unflatten(0, (source.batch_size, source.num_views)) for mode, m in modes]
     return values, visible, z
 
 

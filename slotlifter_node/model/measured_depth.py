@@ -171,13 +171,14 @@ def measured_mismatch(points: Tensor, source: SourceViews, maps: list[Tensor] = 
     are read from the nearest pixel, not bilinearly: a blend of the near and the far
     depth there is a surface in the air, and a blend of their colours belongs to neither (None: bilinear
     everywhere)."""
-    depth = source.depth[:, :, None]
-    (*sampled, measured), visible, z = sample_maps(points, source, [*maps, depth])
+    smooth = [*maps, source.depth[:, :, None]]
+    sharp = [] if depth_edge is None else [*smooth, _depth_span(source.depth)]
+    values, visible, z = sample_maps(points, source, smooth, nearest_maps=sharp)
+    *sampled, measured = values[: len(smooth)]
     if depth_edge is not None:
-        (*sharp, nearest, span), _, _ = sample_maps(points, source, [*maps, depth, _depth_span(source.depth)], mode="nearest")
+        *nearest, span = values[len(smooth) :]
         at_edge = span > depth_edge  # [B, V, N, 1]
-        sampled = [torch.where(at_edge, s, b) for s, b in zip(sharp, sampled)]
-        measured = torch.where(at_edge, nearest, measured)
+        *sampled, measured = [torch.where(at_edge, n, b) for n, b in zip(nearest, [*sampled, measured])]
     mismatch = (z - measured[..., 0]).abs()
     return sampled, mismatch.masked_fill(~visible | mismatch.isnan(), float("inf"))
 
