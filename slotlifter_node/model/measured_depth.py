@@ -44,6 +44,14 @@ def measured_occlusion(points: Tensor, source: SourceViews, margin: float) -> Te
     return visible & (z > nearest + margin)
 
 
+def unseen_by_sources(points: Tensor, source: SourceViews, margin: float) -> Tensor:
+    """points [B, N, 3] -> [B, N] bool: no source view sees the point: it lies outside every view's image (or
+    behind its camera), or each view that has it in its image measured a surface more than `margin` (model units
+    of z-depth) in front of it (`measured_occlusion`)."""
+    visible, z, nearest = _nearest_measured(points, source, _NOTHING_BEHIND)
+    return ~(visible & (z <= nearest + margin)).any(dim=1)
+
+
 def _nearest_measured(points: Tensor, source: SourceViews, unmeasured: float) -> tuple[Tensor, Tensor, Tensor]:
     """points [B, N, 3] -> visible [B, V, N] (as `lifting.sample_maps`), the points' z-depth in
     each view [B, V, N], and the nearest depth measured in the 3x3 pixels around each projection
@@ -65,6 +73,19 @@ def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tenso
     low, high = measured_bounds(source)
     outside = ((points < low[:, None] - margin) | (points > high[:, None] + margin)).any(dim=-1)
     return outside & (low <= high).all(dim=-1, keepdim=True)
+
+
+def unmeasured_colour(source: SourceViews, evidence: float) -> Tensor:
+    """[B, 4] RGBA: the mean colour of the source pixels whose depth measured nothing (NaN: no surface in range;
+    in simulation the backdrop past the table), and an alpha that reaches 1 once `evidence` pixels show it (0 where
+    none does: nothing is known of the backdrop then). Padded views count for nothing. A sensor that also leaves
+    holes on surfaces it cannot read (dark, shiny, grazing) mixes their colours in."""
+    if source.depth is None:
+        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
+    unmeasured = (source.depth.isnan() & source.view_mask[:, :, None, None]).to(source.images.dtype)  # [B, V, H, W]
+    count = unmeasured.sum(dim=(1, 2, 3))
+    colour = (source.images * unmeasured[:, :, None]).sum(dim=(1, 3, 4)) / count.clamp(min=1.0)[:, None]
+    return torch.cat([colour, (count / evidence).clamp(max=1.0)[:, None]], dim=-1)
 
 
 def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:

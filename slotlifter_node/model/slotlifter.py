@@ -28,10 +28,13 @@ from slotlifter_node.model.measured_depth import (
     measured_free_space,
     measured_occlusion,
     measured_surface_distance,
+    unmeasured_colour,
+    unseen_by_sources,
 )
 from slotlifter_node.model.render import (
     backdrop_colour,
     background_slot_colour,
+    beyond_far_weight,
     composite,
     compositing_weights,
 )
@@ -44,6 +47,10 @@ from slotlifter_node.types import (
     SceneEncoding,
     SourceViews,
 )
+
+# source pixels with no measured surface for `decoder.measured_backdrop`'s colour to count in full: a handful of
+# pixels may be a sensor's holes, not the backdrop (the source images' pixels, 128x128 on the tabletop file)
+MEASURED_BACKDROP_EVIDENCE = 16.0
 
 
 class SlotLifter(nn.Module):
@@ -155,7 +162,8 @@ class SlotLifter(nn.Module):
     @torch.no_grad()
     def _probe_colours(self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
         """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered by `decoder` without
-        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry),
+        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry), or with
+        `decoder.measured_backdrop` the source pixels' that measured nothing,
         and with `decoder.unseen_fill` [B, 8]: `render.background_slot_colour` of the same rays after it."""
         source, grid = encoding.source, self.config.decoder.backdrop_grid
         height, width = source.image_size
@@ -171,6 +179,8 @@ class SlotLifter(nn.Module):
         valid = source.view_mask[:, :, None].expand(-1, -1, grid * grid).reshape(batch, count)
         depth, far = rendered.depth.to(colours.dtype), far.to(colours.dtype)
         backdrop = backdrop_colour(depth, far, colours, valid)
+        if self.config.decoder.measured_backdrop and source.depth is not None:
+            backdrop = unmeasured_colour(source, MEASURED_BACKDROP_EVIDENCE).to(backdrop.dtype)
         if not self.config.decoder.unseen_fill:
             return backdrop
         return torch.cat([backdrop, background_slot_colour(depth, far, rendered.slot_probs[..., 0].to(colours.dtype), colours, valid)], dim=-1)
@@ -210,10 +220,12 @@ class SlotLifter(nn.Module):
         there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where
         `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface lies outside the
         measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8]) as far as its alpha
-        goes. Depth, opacity and slot probabilities are unchanged."""
+        goes; where `decoder.unseen_surface_fill` is on, it puts none there either and no source view sees the rendered
+        surface (`unseen_by_sources`), the unseen fill's colour (probe [B, 8]) as far as its alpha goes. Depth, opacity
+        and slot probabilities are unchanged."""
         settings = self.config.decoder
         backdrop_margin = settings.backdrop_beyond_measured if probe is not None else None
-        if (not settings.surface_colour and backdrop_margin is None) or self.training or rendered.rgb is None or encoding.source.depth is None:
+        if (not settings.surface_colour and backdrop_margin is None and not settings.unseen_surface_fill) or self.training or rendered.rgb is None or encoding.source.depth is None:
             return rendered
         search = settings.surface_search
         distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, search, best_match=True)
@@ -227,10 +239,16 @@ class SlotLifter(nn.Module):
             points = rays.origins + rays.directions * distance[..., None]  # [B, R, 3]
             mean, seen = mean_source_colour(points, encoding.source, search.agreement, search.depth_edge)
             rgb = torch.where((found & seen)[..., None], torch.lerp(rgb, mean.to(rgb.dtype), settings.surface_source_mean), rgb)
+        surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]
+        past = torch.zeros_like(found)
         if backdrop_margin is not None:
-            surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]
             past = ~found & beyond_measured(surface, encoding.source, backdrop_margin)
             rgb = torch.lerp(rgb, probe[:, None, :3].to(rgb.dtype), (past[..., None] * probe[:, None, 3:4]).to(rgb.dtype))
+        if settings.unseen_surface_fill and probe is not None:
+            unseen = ~found & ~past & unseen_by_sources(surface, encoding.source, settings.occlusion_margin)
+            # as unseen_fill's: near the far bound a ray shows the backdrop, not the table
+            share = unseen * (1.0 - beyond_far_weight(rendered.depth, rays.far)) * probe[:, None, 7]
+            rgb = torch.lerp(rgb, probe[:, None, 4:7].to(rgb.dtype), share[..., None].to(rgb.dtype))
         return dataclasses.replace(rendered, rgb=rgb)
 
     def _decode(
