@@ -213,22 +213,16 @@ class DecoderConfig:
     unchanged. No parameters. On the tabletop file (with surface_colour), margin 0.05: val scenes 40-59
     PSNR 28.91 -> 29.37 dB, 60-99 27.52 -> 27.73 (models/slotlifter-tabletop.md, session 40). Not in the paper."""
 
-    measured_backdrop: bool = False
-    """The backdrop's colour (`backdrop_grid`'s, behind every ray and painted by `backdrop_beyond_measured`) is the
-    mean of the source pixels whose depth measured nothing (`measured_depth.unmeasured_colour`), not of the probe
-    rays the field renders at the far bound: the probe's grid misses a backdrop that shows in a few pixels, and its
-    alpha then leaves the backdrop black. Needs depth in `SourceViews` (without it, the probe's); assumes a sensor
-    that measures every surface in range, as the simulator's does. No parameters. Not in the paper."""
-
     unseen_surface_fill: bool = False
     """In evaluation, a ray with no measured surface near its rendered depth (the search of `surface_colour`),
     not painted by `backdrop_beyond_measured`, whose rendered surface no source view sees
     (`measured_depth.unseen_by_sources`, with `occlusion_margin`'s margin) renders the unseen fill's colour (the
-    source views' colour of the background slot) as far as its alpha goes. `unseen_fill` paints such points by
-    their background-slot weight, and the field's weights there spread towards the far bound, where the backdrop
-    takes over: the table no source sees came out darker than the table. Needs depth in `SourceViews`,
-    `unseen_fill` and `occlusion_margin`; depth, opacity and slot probabilities are unchanged. No parameters.
-    Not in the paper."""
+    source views' colour of the background slot) as far as its alpha goes, fading out near the far bound.
+    `unseen_fill` paints such points by their background-slot weight, and the field's weights there spread towards
+    the far bound, where the backdrop takes over: the table no source sees came out darker than the table. Needs
+    depth in `SourceViews`, `unseen_fill` and `occlusion_margin`; depth, opacity and slot probabilities are
+    unchanged. No parameters. On the tabletop file: val scenes 60-69 PSNR 27.44 -> 27.56 dB
+    (models/slotlifter-tabletop.md, session 43). Not in the paper."""
 
     surface_source_mean: float | None = None
     """With `surface_colour`, in evaluation, this share of the colour of a ray whose measured surface the
@@ -265,8 +259,6 @@ class DecoderConfig:
             raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
         if self.unseen_surface_fill and not (self.unseen_fill and self.occlusion_margin is not None):
             raise ValueError("DecoderConfig.unseen_surface_fill paints unseen_fill's colour where occlusion_margin says no view sees: set both")
-        if self.measured_backdrop and not self.backdrop_grid:
-            raise ValueError("DecoderConfig.measured_backdrop colours the backdrop's probe: set backdrop_grid > 0 too")
         if self.backdrop_beyond_measured is not None and not self.backdrop_grid:
             raise ValueError("DecoderConfig.backdrop_beyond_measured paints the backdrop's probe colour: set backdrop_grid > 0 too")
         if self.surface_source_mean is not None:

@@ -75,19 +75,6 @@ def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tenso
     return outside & (low <= high).all(dim=-1, keepdim=True)
 
 
-def unmeasured_colour(source: SourceViews, evidence: float) -> Tensor:
-    """[B, 4] RGBA: the mean colour of the source pixels whose depth measured nothing (NaN: no surface in range;
-    in simulation the backdrop past the table), and an alpha that reaches 1 once `evidence` pixels show it (0 where
-    none does: nothing is known of the backdrop then). Padded views count for nothing. A sensor that also leaves
-    holes on surfaces it cannot read (dark, shiny, grazing) mixes their colours in."""
-    if source.depth is None:
-        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
-    unmeasured = (source.depth.isnan() & source.view_mask[:, :, None, None]).to(source.images.dtype)  # [B, V, H, W]
-    count = unmeasured.sum(dim=(1, 2, 3))
-    colour = (source.images * unmeasured[:, :, None]).sum(dim=(1, 3, 4)) / count.clamp(min=1.0)[:, None]
-    return torch.cat([colour, (count / evidence).clamp(max=1.0)[:, None]], dim=-1)
-
-
 def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:
     """-> low, high [B, 3]: the box of the source views' measured points (model units); low > high
     where a scene's views measured nothing. Padded views count for nothing."""

@@ -28,7 +28,6 @@ from slotlifter_node.model.measured_depth import (
     measured_free_space,
     measured_occlusion,
     measured_surface_distance,
-    unmeasured_colour,
     unseen_by_sources,
 )
 from slotlifter_node.model.render import (
@@ -47,10 +46,6 @@ from slotlifter_node.types import (
     SceneEncoding,
     SourceViews,
 )
-
-# source pixels with no measured surface for `decoder.measured_backdrop`'s colour to count in full: a handful of
-# pixels may be a sensor's holes, not the backdrop (the source images' pixels, 128x128 on the tabletop file)
-MEASURED_BACKDROP_EVIDENCE = 16.0
 
 
 class SlotLifter(nn.Module):
@@ -162,8 +157,7 @@ class SlotLifter(nn.Module):
     @torch.no_grad()
     def _probe_colours(self, decoder: PointDecoder, encoding: SceneEncoding, rays: Rays, box: LocalityBox | None, chunk_size: int | None, generator) -> Tensor:
         """[B, 4] `render.backdrop_colour` (RGBA) of a grid of each source view's rays, rendered by `decoder` without
-        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry), or with
-        `decoder.measured_backdrop` the source pixels' that measured nothing,
+        colour between the target rays' first near and far bounds (gradient-free: a probe of the geometry),
         and with `decoder.unseen_fill` [B, 8]: `render.background_slot_colour` of the same rays after it."""
         source, grid = encoding.source, self.config.decoder.backdrop_grid
         height, width = source.image_size
@@ -179,8 +173,6 @@ class SlotLifter(nn.Module):
         valid = source.view_mask[:, :, None].expand(-1, -1, grid * grid).reshape(batch, count)
         depth, far = rendered.depth.to(colours.dtype), far.to(colours.dtype)
         backdrop = backdrop_colour(depth, far, colours, valid)
-        if self.config.decoder.measured_backdrop and source.depth is not None:
-            backdrop = unmeasured_colour(source, MEASURED_BACKDROP_EVIDENCE).to(backdrop.dtype)
         if not self.config.decoder.unseen_fill:
             return backdrop
         return torch.cat([backdrop, background_slot_colour(depth, far, rendered.slot_probs[..., 0].to(colours.dtype), colours, valid)], dim=-1)

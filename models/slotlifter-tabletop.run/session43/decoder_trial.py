@@ -11,8 +11,9 @@ sys.path.insert(0, "tools")
 from psnr_ceiling import ModelRenderer, scene_row
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, scene_dir
 
-VARIANTS = {"as shipped": {}, "measured backdrop": {"measured_backdrop": True}, "unseen surface fill": {"unseen_surface_fill": True},
-            "both": {"measured_backdrop": True, "unseen_surface_fill": True}}
+# "measured backdrop" ({"measured_backdrop": True}, measured-backdrop-val60-67.txt) needs the code of commit 396d7ea: the
+# option was removed after that trial (the backdrop's colour from the source pixels that measured nothing)
+VARIANTS = {"as shipped": {}, "unseen surface fill": {"unseen_surface_fill": True}}
 data = Path("data/tabletop-64")
 checkpoint, split, start, stop = Path(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 renderer = ModelRenderer(checkpoint, data, split)

@@ -1,5 +1,5 @@
 """Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
-decoder.backdrop_beyond_measured, decoder.surface_source_mean, decoder.surface_search, decoder.measured_backdrop, decoder.unseen_surface_fill): which points the rig's depth empties, which views it
+decoder.backdrop_beyond_measured, decoder.surface_source_mean, decoder.surface_search, decoder.unseen_surface_fill): which points the rig's depth empties, which views it
 says cannot see a point, where it puts the surface, the box it measured anything in, and the colour its pixels agree on."""
 
 from __future__ import annotations
@@ -21,11 +21,10 @@ from slotlifter_node.model.measured_depth import (
     measured_mismatch,
     measured_occlusion,
     measured_surface_distance,
-    unmeasured_colour,
     unseen_by_sources,
 )
 from slotlifter_node.model.render import beyond_far_weight
-from slotlifter_node.model.slotlifter import MEASURED_BACKDROP_EVIDENCE, SlotLifter
+from slotlifter_node.model.slotlifter import SlotLifter
 
 SIZE = 16
 
@@ -280,48 +279,6 @@ def test_backdrop_beyond_measured_needs_the_probe_and_a_margin_of_zero_or_more()
         dataclasses.replace(decoder, backdrop_beyond_measured=-0.1)
     with pytest.raises(ValueError, match="backdrop_grid"):
         dataclasses.replace(decoder, backdrop_grid=0, backdrop_beyond_measured=0.1)
-
-
-def test_the_unmeasured_colour_is_the_mean_of_the_pixels_that_measured_nothing_in_real_views():
-    """Two views, the second padded: only the first's unmeasured pixels count, and the alpha grows with their number."""
-    source = random_source(1, 2, SIZE, SIZE)
-    depth = torch.full((1, 2, SIZE, SIZE), 2.0)
-    depth[0, 0, 0, :3] = float("nan")
-    depth[0, 1] = float("nan")  # the padded view measured nothing anywhere: it must not count
-    source = dataclasses.replace(source, depth=depth, view_mask=torch.tensor([[True, False]]))
-    rgba = unmeasured_colour(source, evidence=6.0)[0]
-    torch.testing.assert_close(rgba[:3], source.images[0, 0, :, 0, :3].mean(dim=-1))
-    assert rgba[3].item() == pytest.approx(0.5)
-    everything = dataclasses.replace(source, depth=torch.full_like(depth, 2.0))
-    assert unmeasured_colour(everything, evidence=6.0)[0, 3].item() == 0.0  # no backdrop seen: no alpha to paint with
-    with pytest.raises(ValueError, match="no depth"):
-        unmeasured_colour(dataclasses.replace(source, depth=None), evidence=6.0)
-
-
-def test_measured_backdrop_replaces_only_the_probes_backdrop_colour():
-    """decoder.measured_backdrop: the probe's first RGBA is the unmeasured pixels' colour; the unseen fill's is the
-    probe's as before, and without depth the probe renders as without the option."""
-    torch.manual_seed(0)
-    depth = torch.full((1, 2, 32, 32), 2.5)
-    depth[:, :, :, 28:] = float("nan")
-    measured = dataclasses.replace(random_source(1, 2), depth=depth)
-    plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True, backdrop_grid=8, unseen_fill=True)).eval()
-    config = dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, measured_backdrop=True))
-    reading = SlotLifter(config).eval()
-    reading.load_state_dict(plain.state_dict())
-    rays = rays_of_view(measured, 0)
-    with torch.no_grad():
-        encoding = plain.encode_scene(measured)
-        before = plain._probe_colours(plain.decoder, encoding, rays, None, None, None)
-        after = reading._probe_colours(reading.decoder, encoding, rays, None, None, None)
-        without_depth = dataclasses.replace(encoding, source=dataclasses.replace(measured, depth=None))
-        unchanged = reading._probe_colours(reading.decoder, without_depth, rays, None, None, None)
-    torch.testing.assert_close(after[:, :4], unmeasured_colour(measured, MEASURED_BACKDROP_EVIDENCE))
-    torch.testing.assert_close(after[:, 4:], before[:, 4:])
-    torch.testing.assert_close(unchanged, plain._probe_colours(plain.decoder, without_depth, rays, None, None, None))
-    assert not torch.allclose(after[:, :4], before[:, :4])
-    with pytest.raises(ValueError, match="backdrop_grid"):
-        dataclasses.replace(plain.config.decoder, backdrop_grid=0, unseen_fill=False, measured_backdrop=True)
 
 
 def test_a_point_is_unseen_outside_every_image_or_behind_what_each_view_measured():
