@@ -218,11 +218,11 @@ class DecoderConfig:
     not painted by `backdrop_beyond_measured`, whose rendered surface no source view sees
     (`measured_depth.unseen_by_sources`, with `occlusion_margin`'s margin) renders the unseen fill's colour (the
     source views' colour of the background slot) as far as its alpha goes, fading out near the far bound.
-    `unseen_fill` paints such points by their background-slot weight, and the field's weights there spread towards
-    the far bound, where the backdrop takes over: the table no source sees came out darker than the table. Needs
+    `unseen_fill` paints such points only by their background-slot weight, visibility and distance to the far
+    bound: on the tabletop file the table no source sees still rendered darker than the table. Needs
     depth in `SourceViews`, `unseen_fill` and `occlusion_margin`; depth, opacity and slot probabilities are
-    unchanged. No parameters. On the tabletop file: val scenes 60-69 PSNR 27.44 -> 27.56 dB
-    (models/slotlifter-tabletop.md, session 43). Not in the paper."""
+    unchanged. No parameters. On the tabletop file: val scenes 60-69 PSNR 27.44 -> 27.56 dB, test-100
+    27.76 -> 28.02 (models/slotlifter-tabletop.md, session 43). Not in the paper."""
 
     surface_source_mean: float | None = None
     """With `surface_colour`, in evaluation, this share of the colour of a ray whose measured surface the
