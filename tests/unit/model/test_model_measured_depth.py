@@ -246,6 +246,24 @@ def test_the_measured_box_spans_the_measured_points_of_the_real_views_only():
     assert not beyond_measured(outside, nothing, margin=0.1).any()
 
 
+def _rendered_with_option(plain: SlotLifter, measured, **decoder_options):
+    """View 0 of `measured` rendered by `plain` (eval mode) and by its twin with `decoder_options` set, which must
+    render the same depth, opacity and slot probabilities -> rays, both renders, the probe's colours [4 or 8] and
+    [1, R] whether the default search finds a measured surface on each ray."""
+    twin = SlotLifter(dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, **decoder_options))).eval()
+    twin.load_state_dict(plain.state_dict())
+    rays = rays_of_view(measured, 0)
+    with torch.no_grad():
+        encoding = plain.encode_scene(measured)
+        before = plain.render_rays(encoding, rays)
+        after = twin.render_rays(twin.encode_scene(measured), rays)
+        probe = plain._probe_colours(plain.decoder, encoding, rays, None, None, None)[0]
+        _, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+    for name in ("depth", "opacity", "slot_probs"):
+        torch.testing.assert_close(getattr(after, name), getattr(before, name))
+    return rays, before, after, probe, found
+
+
 def test_backdrop_beyond_measured_paints_the_probe_colour_only_past_the_box_where_no_surface_is_found():
     """decoder.backdrop_beyond_measured: rays with no measured surface near their rendered depth whose
     rendered surface lies outside the measured box take the backdrop probe's colour (by its alpha); the
@@ -255,20 +273,9 @@ def test_backdrop_beyond_measured_paints_the_probe_colour_only_past_the_box_wher
     depth[:, :, :, 16:] = float("nan")  # half of each view measured nothing: the room past the table
     measured = dataclasses.replace(random_source(1, 2), depth=depth)
     plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True, backdrop_grid=8)).eval()
-    config = dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, backdrop_beyond_measured=0.0))
-    painting = SlotLifter(config).eval()
-    painting.load_state_dict(plain.state_dict())
-    rays = rays_of_view(measured, 0)
-    with torch.no_grad():
-        encoding = plain.encode_scene(measured)
-        before = plain.render_rays(encoding, rays)
-        after = painting.render_rays(painting.encode_scene(measured), rays)
-        probe = plain._probe_colours(plain.decoder, encoding, rays, None, None, None)[0]
-        _, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+    rays, before, after, probe, found = _rendered_with_option(plain, measured, backdrop_beyond_measured=0.0)
     past = ~found & beyond_measured(rays.origins + rays.directions * before.depth[..., None], measured, 0.0)
     assert past.any() and not past.all() and probe[3] > 0.1  # both branches below are exercised, and the paint shows
-    for name in ("depth", "opacity", "slot_probs"):
-        torch.testing.assert_close(getattr(after, name), getattr(before, name))
     torch.testing.assert_close(after.rgb[~past], before.rgb[~past])
     torch.testing.assert_close(after.rgb[past], torch.lerp(before.rgb[past], probe[:3].expand_as(before.rgb[past]), probe[3]))
 
@@ -300,22 +307,11 @@ def test_unseen_surface_fill_paints_the_fill_colour_only_where_no_view_sees_the_
     depth = torch.full((1, 2, 32, 32), 2.5)
     depth[:, :, :, :12] = 0.3  # each view measured something close in front of its left columns
     measured = dataclasses.replace(random_source(1, 2), depth=depth)
-    plain = SlotLifter(tiny_config(beyond_paper=True, colour_blending=True, backdrop_grid=8, unseen_fill=True))
-    plain.config = dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, occlusion_margin=0.3))
-    plain.eval()
-    filling = SlotLifter(dataclasses.replace(plain.config, decoder=dataclasses.replace(plain.config.decoder, unseen_surface_fill=True))).eval()
-    filling.load_state_dict(plain.state_dict())
-    rays = rays_of_view(measured, 0)
-    with torch.no_grad():
-        encoding = plain.encode_scene(measured)
-        before = plain.render_rays(encoding, rays)
-        after = filling.render_rays(filling.encode_scene(measured), rays)
-        probe = plain._probe_colours(plain.decoder, encoding, rays, None, None, None)[0]
-        _, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, SurfaceSearch(), best_match=True)
+    config = tiny_config(beyond_paper=True, colour_blending=True, backdrop_grid=8, unseen_fill=True)
+    plain = SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, occlusion_margin=0.3))).eval()
+    rays, before, after, probe, found = _rendered_with_option(plain, measured, unseen_surface_fill=True)
     unseen = ~found & unseen_by_sources(rays.origins + rays.directions * before.depth[..., None], measured, 0.3)
     assert unseen.any() and not unseen.all() and probe[7] > 0.1
-    for name in ("depth", "opacity", "slot_probs"):
-        torch.testing.assert_close(getattr(after, name), getattr(before, name))
     torch.testing.assert_close(after.rgb[~unseen], before.rgb[~unseen])
     share = ((1.0 - beyond_far_weight(before.depth, rays.far)) * probe[7])[unseen][:, None]
     torch.testing.assert_close(after.rgb[unseen], torch.lerp(before.rgb[unseen], probe[4:7].expand_as(before.rgb[unseen]), share))
