@@ -16,6 +16,7 @@ import slotlifter_node.model.slotlifter as slotlifter
 from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, read_view, scene_dir
 from slotlifter_node.training.checkpoint import load_checkpoint
+from slotlifter_node.training.evaluate import render_view
 
 _with = slotlifter.SlotLifter._with_measured_colour
 plain = {}
@@ -36,7 +37,6 @@ without = dataclasses.replace(filling, decoder=dataclasses.replace(filling.decod
 dataset = SceneRayDataset(open_scenes(data, "val", num_source_views=preset.data.num_source_views), preset.data, ray_batch=1)
 ids = read_dataset_index(data).splits["val"]
 stats = defaultdict(lambda: defaultdict(list))
-from slotlifter_node.training.evaluate import render_view
 for index in range(int(sys.argv[2]), int(sys.argv[3])):
     meta = read_scene_meta(scene_dir(data, ids[index]))
     scene = dataset.full_scene(index)

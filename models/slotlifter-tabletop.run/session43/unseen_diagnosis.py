@@ -68,7 +68,6 @@ for index in range(int(sys.argv[2]), int(sys.argv[3])):
                 for colour, image in colours.items():
                     add(region, group, colour, ((image[pick] - target[pick]) ** 2).sum(-1))
     print(ids[index], "done", flush=True)
-total = sum(n[r, g, "model"] for r in ("unseen_table", "backdrop") for g in ("found", "past", "neither"))
 for (region, group, colour), error in sorted(sq.items()):
     if n[region, group, colour]:
         mse = error / (3 * n[region, group, colour])
