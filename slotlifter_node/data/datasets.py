@@ -230,6 +230,9 @@ class SceneRayDataset(torch.utils.data.Dataset):
         (all uniformly in a scene where no pixel qualifies); None = all uniform.
     pseudo_labels: a pseudo-label folder whose labels the target rays carry (NO_LABEL for scenes
         and cameras it does not label); None = none.
+    boundary_ray_fraction: draw this fraction of each sample's rays from the pixels where the
+        pseudo-labels put two objects next to each other (`label_boundaries`), on top of the
+        object rays; none in a scene without such pixels. Needs `pseudo_labels`.
     """
 
     def __init__(
@@ -243,9 +246,17 @@ class SceneRayDataset(torch.utils.data.Dataset):
         seed: int = 0,
         object_rays: tuple[float, LocalityBox] | None = None,
         pseudo_labels: Path | None = None,
+        boundary_ray_fraction: float = 0.0,
     ) -> None:
-        if object_rays is not None and not 0.0 <= object_rays[0] <= 1.0:
-            raise ValueError(f"SceneRayDataset: object ray fraction must be in [0, 1], got {object_rays[0]!r}")
+        object_fraction = object_rays[0] if object_rays is not None else 0.0
+        if not 0.0 <= object_fraction <= 1.0:
+            raise ValueError(f"SceneRayDataset: object ray fraction must be in [0, 1], got {object_fraction!r}")
+        if not 0.0 <= boundary_ray_fraction <= 1.0 - object_fraction:
+            raise ValueError(
+                f"SceneRayDataset: boundary ray fraction must be in [0, 1 - object ray fraction {object_fraction}], got {boundary_ray_fraction!r}"
+            )
+        if boundary_ray_fraction > 0 and pseudo_labels is None:
+            raise ValueError("SceneRayDataset: boundary rays are drawn from pseudo-labels; give a pseudo-label folder")
         self.scenes = scenes
         self.source_size = data.image_size
         self.height, self.width = data.target_size or data.image_size
@@ -256,6 +267,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         self.seed = seed
         self.object_rays = object_rays
         self.pseudo_labels = pseudo_labels
+        self.boundary_ray_fraction = boundary_ray_fraction
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -269,8 +281,8 @@ class SceneRayDataset(torch.utils.data.Dataset):
         if not views:
             raise DatasetFormatError(f"scene {meta.scene_id}: no camera with a role in {self.target_roles}")
         pixels_per_view = self.height * self.width
-        chosen = self._draw_pixels(rng, views, meta)
         labels = self._labels(meta.scene_id)
+        chosen = self._draw_pixels(rng, views, meta, labels)
         parts = [
             _target_rays(camera, images, chosen[chosen // pixels_per_view == v] % pixels_per_view, meta, labels.get(camera.name))
             for v, (camera, images) in enumerate(views)
@@ -293,18 +305,24 @@ class SceneRayDataset(torch.utils.data.Dataset):
                 )
         return labels
 
-    def _draw_pixels(self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta) -> np.ndarray:
-        """ray_batch flat indices into the views' pixels, concatenated view after view."""
+    def _draw_pixels(
+        self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta, labels: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """ray_batch flat indices into the views' pixels, concatenated view after view: the object
+        and boundary rays' shares from their pixels, the rest uniformly."""
         total = len(views) * self.height * self.width
         fraction, box = self.object_rays or (0.0, None)
-        on_objects = np.empty(0, dtype=np.int64)
+        pools = []
         if fraction > 0:
-            on_objects = np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta, box) for camera, images in views]))
-        count = round(fraction * self.ray_batch) if on_objects.size else 0
-        uniform = rng.choice(total, size=self.ray_batch - count, replace=total < self.ray_batch - count)
-        if not count:
-            return uniform
-        return np.concatenate([uniform, rng.choice(on_objects, size=count, replace=on_objects.size < count)])
+            pools.append((fraction, np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta, box) for camera, images in views]))))
+        if self.boundary_ray_fraction > 0:
+            no_label = np.full((self.height, self.width), NO_LABEL)
+            edges = [label_boundaries(labels.get(camera.name, no_label)).ravel() for camera, _ in views]
+            pools.append((self.boundary_ray_fraction, np.flatnonzero(np.concatenate(edges))))
+        counts = [round(share * self.ray_batch) if pixels.size else 0 for share, pixels in pools]
+        uniform = rng.choice(total, size=self.ray_batch - sum(counts), replace=total < self.ray_batch - sum(counts))
+        drawn = [rng.choice(pixels, size=count, replace=pixels.size < count) for (_, pixels), count in zip(pools, counts) if count]
+        return np.concatenate([uniform, *drawn])
 
     def _inside_box(self, camera: Camera, images: ViewImages, meta: SceneMeta, box: LocalityBox) -> np.ndarray:
         """(H*W,) bool: pixels whose measured surface lies inside the locality box."""
@@ -354,6 +372,21 @@ class SceneRayDataset(torch.utils.data.Dataset):
             instance=cv2.resize(view.instance, size, interpolation=cv2.INTER_NEAREST),
         )
         return camera.resized(width, height), resized
+
+
+def label_boundaries(labels: np.ndarray) -> np.ndarray:
+    """(H, W) bool from (H, W) segment ids: object pixels (id > 0) with a pixel of another object
+    among their 8 neighbours - where touching objects meet, the partition's errors sit (model
+    card, session 30). Background and NO_LABEL pixels are never boundaries."""
+    ids = labels.astype(np.int64)
+    padded = np.pad(ids, 1, constant_values=NO_LABEL)
+    height, width = ids.shape
+    boundary = np.zeros(ids.shape, dtype=bool)
+    for dy in range(3):
+        for dx in range(3):
+            neighbour = padded[dy : dy + height, dx : dx + width]
+            boundary |= (neighbour > 0) & (neighbour != ids)
+    return boundary & (ids > 0)
 
 
 def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta, labels: np.ndarray | None = None) -> TargetRays:

@@ -320,6 +320,8 @@ def split_dataset(
         seed=train.seed,
         object_rays=(train.object_ray_fraction, LocalityBox(train.background_box, train.background_floor)),
         pseudo_labels=pseudo_labels,
+        # only training draws rays from labels; val and test are read as full scenes
+        boundary_ray_fraction=train.boundary_ray_fraction if split == "train" else 0.0,
     )
 
 

@@ -7,8 +7,9 @@ import pytest
 import torch
 
 from slotlifter_node.config import DataConfig
-from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, make_collate, open_scenes
+from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, label_boundaries, make_collate, open_scenes
 from slotlifter_node.data.format import DatasetFormatError, read_dataset_index
+from slotlifter_node.data.pseudo_label_files import NO_LABEL, write_scene_labels
 from slotlifter_node.model.presets import load_preset
 from slotlifter_node.types import LocalityBox
 from slotlifter_sim.config import GenerateConfig
@@ -150,3 +151,34 @@ def test_missing_split_and_data_set_errors(dataset_dir, tmp_path):
         FormatScenes(dataset_dir, "holdout")
     with pytest.raises(DatasetFormatError, match="no dataset.yaml"):
         open_scenes(tmp_path, "train")
+
+
+
+def test_label_boundaries_mark_touching_objects_only():
+    labels = np.array([[0, 1, 1, 2], [0, 1, 1, 2], [0, 0, 0, 0], [3, 3, 0, NO_LABEL]])
+    expected = np.array([[0, 0, 1, 1], [0, 0, 1, 1], [0, 0, 0, 0], [0, 0, 0, 0]], dtype=bool)
+    assert np.array_equal(label_boundaries(labels), expected)
+    assert np.array_equal(label_boundaries(labels.T), expected.T)
+
+
+def test_boundary_rays_land_where_labelled_objects_meet(dataset_dir, tmp_path):
+    """The simulator's instance images as labels: with boundary rays, at least that share of the
+    drawn rays sits on a pixel next to another object; drawn uniformly, far fewer do."""
+    scenes = FormatScenes(dataset_dir, "train")
+    plain = SceneRayDataset(scenes, DATA, ray_batch=256)
+    for index in range(len(scenes)):
+        meta = scenes.meta(index)
+        labels = {camera.name: plain.resized_view(index, camera)[1].instance for camera in meta.cameras}
+        write_scene_labels(tmp_path, meta.scene_id, labels)
+    edges = SceneRayDataset(scenes, DATA, ray_batch=256, pseudo_labels=tmp_path, boundary_ray_fraction=0.5)
+    scene = next(index for index in range(len(scenes)) if any(label_boundaries(label).any() for label in edges._labels(scenes.meta(index).scene_id).values()))
+    meta = scenes.meta(scene)
+    views = [edges.resized_view(scene, camera) for camera in meta.cameras]
+    labels = edges._labels(meta.scene_id)
+    on_edges = np.concatenate([label_boundaries(labels[camera.name]).ravel() for camera, _ in views])
+    shares = [on_edges[d._draw_pixels(np.random.default_rng(0), views, meta, labels)].mean() for d in (plain, edges)]
+    assert shares[0] < 0.2 and shares[1] >= 0.5, shares
+    with pytest.raises(ValueError, match="boundary ray fraction"):
+        SceneRayDataset(scenes, DATA, ray_batch=64, pseudo_labels=tmp_path, object_rays=(0.7, TABLETOP_BOX), boundary_ray_fraction=0.5)
+    with pytest.raises(ValueError, match="pseudo-label folder"):
+        SceneRayDataset(scenes, DATA, ray_batch=64, boundary_ray_fraction=0.5)
