@@ -153,7 +153,6 @@ def test_missing_split_and_data_set_errors(dataset_dir, tmp_path):
         open_scenes(tmp_path, "train")
 
 
-
 def test_label_boundaries_mark_touching_objects_only():
     labels = np.array([[0, 1, 1, 2], [0, 1, 1, 2], [0, 0, 0, 0], [3, 3, 0, NO_LABEL]])
     expected = np.array([[0, 0, 1, 1], [0, 0, 1, 1], [0, 0, 0, 0], [0, 0, 0, 0]], dtype=bool)
