@@ -134,6 +134,11 @@ class TrainConfig:
     """Fraction of each scene's training rays drawn from the pixels where the pseudo-labels put two
     objects next to each other (on top of `object_ray_fraction`; needs --pseudo-labels): the
     partition's errors sit where touching objects meet, and few rays land there otherwise."""
+    per_object_ray_fraction: float = 0.0
+    """Fraction of each scene's training rays drawn so that every object the pseudo-labels mark in
+    a view gets the same share, whatever its size (on top of the two above; needs --pseudo-labels):
+    drawn by area, objects under 30 pixels get few rays and are merged into a neighbour in two of
+    three cases (model card, session 44)."""
     seed: int = 0
     """Seeds the model's initialisation, the data order and the rays each step draws."""
     log_every: int = 25
@@ -159,12 +164,14 @@ class TrainConfig:
                      "pseudo_label_attention_weight", "pseudo_label_background_weight", "pseudo_label_object_balance"):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction", "boundary_ray_fraction"):
+        for name in ("min_lr_factor", "lift_keep_start", "depth_input_dropout", "object_ray_fraction", "boundary_ray_fraction",
+                     "per_object_ray_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"TrainConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
-        if self.object_ray_fraction + self.boundary_ray_fraction > 1.0:
+        if self.object_ray_fraction + self.boundary_ray_fraction + self.per_object_ray_fraction > 1.0:
             raise ValueError(
-                f"TrainConfig: object_ray_fraction {self.object_ray_fraction} + boundary_ray_fraction {self.boundary_ray_fraction} exceeds 1"
+                f"TrainConfig: object_ray_fraction {self.object_ray_fraction} + boundary_ray_fraction {self.boundary_ray_fraction}"
+                f" + per_object_ray_fraction {self.per_object_ray_fraction} exceeds 1"
             )
 
 

@@ -233,6 +233,9 @@ class SceneRayDataset(torch.utils.data.Dataset):
     boundary_ray_fraction: draw this fraction of each sample's rays from the pixels where the
         pseudo-labels put two objects next to each other (`label_boundaries`), on top of the
         object rays; none in a scene without such pixels. Needs `pseudo_labels`.
+    per_object_ray_fraction: draw this fraction of each sample's rays so that every object the
+        pseudo-labels mark in a view is equally likely, whatever its size (`per_object_weights`);
+        none in a scene without labelled objects. Needs `pseudo_labels`.
     """
 
     def __init__(
@@ -247,16 +250,19 @@ class SceneRayDataset(torch.utils.data.Dataset):
         object_rays: tuple[float, LocalityBox] | None = None,
         pseudo_labels: Path | None = None,
         boundary_ray_fraction: float = 0.0,
+        per_object_ray_fraction: float = 0.0,
     ) -> None:
         object_fraction = object_rays[0] if object_rays is not None else 0.0
         if not 0.0 <= object_fraction <= 1.0:
             raise ValueError(f"SceneRayDataset: object ray fraction must be in [0, 1], got {object_fraction!r}")
-        if not 0.0 <= boundary_ray_fraction <= 1.0 - object_fraction:
-            raise ValueError(
-                f"SceneRayDataset: boundary ray fraction must be in [0, 1 - object ray fraction {object_fraction}], got {boundary_ray_fraction!r}"
-            )
-        if boundary_ray_fraction > 0 and pseudo_labels is None:
-            raise ValueError("SceneRayDataset: boundary rays are drawn from pseudo-labels; give a pseudo-label folder")
+        for name, share, before in (
+            ("boundary", boundary_ray_fraction, object_fraction),
+            ("per-object", per_object_ray_fraction, object_fraction + boundary_ray_fraction),
+        ):
+            if not 0.0 <= share <= 1.0 - before:
+                raise ValueError(f"SceneRayDataset: {name} ray fraction must be in [0, 1 - the shares before it {before}], got {share!r}")
+            if share > 0 and pseudo_labels is None:
+                raise ValueError(f"SceneRayDataset: {name} rays are drawn from pseudo-labels; give a pseudo-label folder")
         self.scenes = scenes
         self.source_size = data.image_size
         self.height, self.width = data.target_size or data.image_size
@@ -268,6 +274,7 @@ class SceneRayDataset(torch.utils.data.Dataset):
         self.object_rays = object_rays
         self.pseudo_labels = pseudo_labels
         self.boundary_ray_fraction = boundary_ray_fraction
+        self.per_object_ray_fraction = per_object_ray_fraction
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -308,20 +315,23 @@ class SceneRayDataset(torch.utils.data.Dataset):
     def _draw_pixels(
         self, rng: np.random.Generator, views: list[tuple[Camera, ViewImages]], meta: SceneMeta, labels: dict[str, np.ndarray]
     ) -> np.ndarray:
-        """ray_batch flat indices into the views' pixels, concatenated view after view: the object
-        and boundary rays' shares from their pixels, the rest uniformly."""
+        """ray_batch flat indices into the views' pixels, concatenated view after view: the object,
+        boundary and per-object rays' shares from their pixels, the rest uniformly."""
         total = len(views) * self.height * self.width
         fraction, box = self.object_rays or (0.0, None)
+        no_label = np.full((self.height, self.width), NO_LABEL)
+        view_labels = [labels.get(camera.name, no_label) for camera, _ in views]
         pools = []
         if fraction > 0:
-            pools.append((fraction, np.flatnonzero(np.concatenate([self._inside_box(camera, images, meta, box) for camera, images in views]))))
+            inside = np.concatenate([self._inside_box(camera, images, meta, box) for camera, images in views])
+            pools.append((fraction, inside.astype(np.float64)))
         if self.boundary_ray_fraction > 0:
-            no_label = np.full((self.height, self.width), NO_LABEL)
-            edges = [label_boundaries(labels.get(camera.name, no_label)).ravel() for camera, _ in views]
-            pools.append((self.boundary_ray_fraction, np.flatnonzero(np.concatenate(edges))))
-        counts = [round(share * self.ray_batch) if pixels.size else 0 for share, pixels in pools]
+            pools.append((self.boundary_ray_fraction, np.concatenate([label_boundaries(label).ravel() for label in view_labels]).astype(np.float64)))
+        if self.per_object_ray_fraction > 0:
+            pools.append((self.per_object_ray_fraction, np.concatenate([per_object_weights(label) for label in view_labels])))
+        counts = [round(share * self.ray_batch) if weights.any() else 0 for share, weights in pools]
         uniform = rng.choice(total, size=self.ray_batch - sum(counts), replace=total < self.ray_batch - sum(counts))
-        drawn = [rng.choice(pixels, size=count, replace=pixels.size < count) for (_, pixels), count in zip(pools, counts) if count]
+        drawn = [_draw_weighted(rng, weights, count) for (_, weights), count in zip(pools, counts) if count]
         return np.concatenate([uniform, *drawn])
 
     def _inside_box(self, camera: Camera, images: ViewImages, meta: SceneMeta, box: LocalityBox) -> np.ndarray:
@@ -387,6 +397,28 @@ def label_boundaries(labels: np.ndarray) -> np.ndarray:
             neighbour = padded[dy : dy + height, dx : dx + width]
             boundary |= (neighbour > 0) & (neighbour != ids)
     return boundary & (ids > 0)
+
+
+def per_object_weights(labels: np.ndarray) -> np.ndarray:
+    """(H*W,) from (H, W) segment ids: each object (id > 0) weighs 1 in all, spread evenly over its
+    pixels; background and NO_LABEL pixels 0. Rays drawn by area skip small objects, which the
+    partition merges into their neighbours (model card, session 44)."""
+    ids = labels.astype(np.int64).ravel()
+    weights = np.zeros(ids.shape)
+    objects = ids > 0
+    _, segment, areas = np.unique(ids[objects], return_inverse=True, return_counts=True)
+    weights[objects] = 1.0 / areas[segment]
+    return weights
+
+
+def _draw_weighted(rng: np.random.Generator, weights: np.ndarray, count: int) -> np.ndarray:
+    """count flat indices among the pixels of nonzero weight: uniformly among them (without
+    replacement while there are enough) when the weights are equal, else in proportion to them."""
+    pixels = np.flatnonzero(weights)
+    if np.all(weights[pixels] == weights[pixels[0]]):
+        return rng.choice(pixels, size=count, replace=pixels.size < count)
+    # with replacement: a small object's few pixels must be able to carry its whole share
+    return rng.choice(pixels, size=count, replace=True, p=weights[pixels] / weights[pixels].sum())
 
 
 def _target_rays(camera: Camera, view: ViewImages, flat_pixels: np.ndarray, meta: SceneMeta, labels: np.ndarray | None = None) -> TargetRays:

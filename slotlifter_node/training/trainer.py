@@ -322,6 +322,7 @@ def split_dataset(
         pseudo_labels=pseudo_labels,
         # only training draws rays from labels; val and test are read as full scenes
         boundary_ray_fraction=train.boundary_ray_fraction if split == "train" else 0.0,
+        per_object_ray_fraction=train.per_object_ray_fraction if split == "train" else 0.0,
     )
 
 

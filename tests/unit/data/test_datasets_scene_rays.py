@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from slotlifter_node.config import DataConfig
-from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, label_boundaries, make_collate, open_scenes
+from slotlifter_node.data.datasets import FormatScenes, SceneRayDataset, collate_sources, label_boundaries, make_collate, open_scenes, per_object_weights
 from slotlifter_node.data.format import DatasetFormatError, read_dataset_index
 from slotlifter_node.data.pseudo_label_files import NO_LABEL, write_scene_labels
 from slotlifter_node.model.presets import load_preset
@@ -160,15 +160,53 @@ def test_label_boundaries_mark_touching_objects_only():
     assert np.array_equal(label_boundaries(labels.T), expected.T)
 
 
-def test_boundary_rays_land_where_labelled_objects_meet(dataset_dir, tmp_path):
-    """The simulator's instance images as labels: with boundary rays, at least that share of the
-    drawn rays sits on a pixel next to another object; drawn uniformly, far fewer do."""
+def test_per_object_weights_give_each_labelled_object_one_share():
+    labels = np.array([[0, 1, 1, 1], [0, 1, 1, 1], [2, 0, 0, NO_LABEL]])
+    expected = np.array([[0, 1 / 6, 1 / 6, 1 / 6], [0, 1 / 6, 1 / 6, 1 / 6], [1, 0, 0, 0]]).ravel()
+    assert np.allclose(per_object_weights(labels), expected)
+    assert not per_object_weights(np.full((2, 2), NO_LABEL)).any()
+
+
+def _instance_labelled(dataset_dir, folder):
+    """The simulator's instance images written as a scene's pseudo-labels: labels whose truth we know."""
     scenes = FormatScenes(dataset_dir, "train")
     plain = SceneRayDataset(scenes, DATA, ray_batch=256)
     for index in range(len(scenes)):
         meta = scenes.meta(index)
         labels = {camera.name: plain.resized_view(index, camera)[1].instance for camera in meta.cameras}
-        write_scene_labels(tmp_path, meta.scene_id, labels)
+        write_scene_labels(folder, meta.scene_id, labels)
+    return scenes, plain
+
+
+def test_per_object_rays_reach_small_objects_as_often_as_large_ones(dataset_dir, tmp_path):
+    """Per-object rays only: every labelled object of every view draws about the same number of
+    rays; drawn uniformly, the smallest gets far fewer than the largest."""
+    scenes, plain = _instance_labelled(dataset_dir, tmp_path)
+    balanced = SceneRayDataset(scenes, DATA, ray_batch=4096, pseudo_labels=tmp_path, per_object_ray_fraction=1.0)
+    meta = scenes.meta(0)
+    views = [balanced.resized_view(0, camera) for camera in meta.cameras]
+    labels = balanced._labels(meta.scene_id)
+    segments = np.concatenate([(v * 1000 + labels[camera.name].astype(np.int64)).ravel() for v, (camera, _) in enumerate(views)])
+    is_object = np.concatenate([labels[camera.name].ravel() > 0 for camera, _ in views])
+    objects, areas = np.unique(segments[is_object], return_counts=True)
+    assert areas.max() > 4 * areas.min(), "the scene needs objects of different sizes"
+    drawn = balanced._draw_pixels(np.random.default_rng(0), views, meta, labels)
+    assert is_object[drawn].all()
+    hits = np.array([(segments[drawn] == obj).sum() for obj in objects])
+    assert hits.min() > 0.5 * hits.mean() and hits.max() < 1.5 * hits.mean(), (hits, areas)
+    uniform = plain._draw_pixels(np.random.default_rng(0), views, meta, labels)
+    uniform_hits = np.array([(segments[uniform] == obj).sum() for obj in objects])
+    assert uniform_hits[areas.argmin()] < uniform_hits[areas.argmax()] / 4
+    with pytest.raises(ValueError, match="per-object ray fraction"):
+        SceneRayDataset(scenes, DATA, ray_batch=64, pseudo_labels=tmp_path, boundary_ray_fraction=0.5, per_object_ray_fraction=0.6)
+    with pytest.raises(ValueError, match="per-object rays are drawn from pseudo-labels"):
+        SceneRayDataset(scenes, DATA, ray_batch=64, per_object_ray_fraction=0.5)
+
+
+def test_boundary_rays_land_where_labelled_objects_meet(dataset_dir, tmp_path):
+    """The simulator's instance images as labels: with boundary rays, at least that share of the
+    drawn rays sits on a pixel next to another object; drawn uniformly, far fewer do."""
+    scenes, plain = _instance_labelled(dataset_dir, tmp_path)
     edges = SceneRayDataset(scenes, DATA, ray_batch=256, pseudo_labels=tmp_path, boundary_ray_fraction=0.5)
     scene = next(index for index in range(len(scenes)) if any(label_boundaries(label).any() for label in edges._labels(scenes.meta(index).scene_id).values()))
     meta = scenes.meta(scene)

@@ -68,7 +68,8 @@ def test_overrides_apply_nested_values():
         ({"data": {"num_source_views": 4}}, r"view_aggregation 'single' needs data\.num_source_views 1"),
         ({"train": {"optimizer": "sgd"}}, r"train\.optimizer: must be one of \('lion', 'adamw'\)"),
         ({"train": {"slot_guidance_weight": -1.0}}, r"TrainConfig\.slot_guidance_weight must be >= 0"),
-        ({"train": {"object_ray_fraction": 0.6, "boundary_ray_fraction": 0.5}}, r"object_ray_fraction 0\.6 \+ boundary_ray_fraction 0\.5 exceeds 1"),
+        ({"train": {"object_ray_fraction": 0.6, "boundary_ray_fraction": 0.5}}, r"object_ray_fraction 0\.6 \+ boundary_ray_fraction 0\.5 \+ per_object_ray_fraction 0\.0 exceeds 1"),
+        ({"train": {"object_ray_fraction": 0.6, "per_object_ray_fraction": 0.5}}, r"per_object_ray_fraction 0\.5 exceeds 1"),
         ({"data": {"target_size": [0, 64]}}, r"DataConfig\.target_size must be None or two positive ints"),
     ],
 )
