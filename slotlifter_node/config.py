@@ -138,7 +138,8 @@ class TrainConfig:
     """Fraction of each scene's training rays drawn so that every object the pseudo-labels mark in
     a view gets the same share, whatever its size (on top of the two above; needs --pseudo-labels):
     drawn by area, objects under 30 pixels get few rays and are merged into a neighbour in two of
-    three cases (model card, session 44)."""
+    three cases (model card, session 44). Measured in session 46: with 0.2 of the rays per object
+    fewer small objects were found, not more (model card), so no preset uses it."""
     seed: int = 0
     """Seeds the model's initialisation, the data order and the rays each step draws."""
     log_every: int = 25
