@@ -1,6 +1,7 @@
 """Which objects a checkpoint merges into a neighbour or loses to the background, by object size.
 
     python tools/object_merges.py CHECKPOINT [CHECKPOINT ...] [--scenes 11] [--points-per-ray 64]
+    python tools/object_merges.py --labels runs/exp/rgbd-labels [--scenes 50]
 
 Renders each checkpoint's segmentation (argmax slot) of every view of the first val scenes, and
 for the source views also the segmentation refined with the camera image (`--refine-masks`'s).
@@ -9,6 +10,9 @@ the best IoU of any predicted segment, the share found (IoU >= 0.5), the share m
 its pixels carry a segment that most of another object's pixels carry, i.e. it went to a
 neighbour's slot) and the share lost (most of its pixels are background). FG-ARI weighs pixels,
 so it hardly sees small objects; a grasp planner sees every object.
+
+--labels DIR scores a pseudo-label folder the same way instead (on the first train scenes, which
+the labels cover): what the training loss asks of the model, object size by object size.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ from tqdm import tqdm
 
 from slotlifter_node.cpu_runtime import configure_cpu_runtime
 from slotlifter_node.data.datasets import SceneRayDataset, open_scenes
+from slotlifter_node.data.pseudo_label_files import NO_LABEL
+from slotlifter_node.model.presets import load_preset
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.training.checkpoint import load_checkpoint
 from slotlifter_node.training.evaluate import render_view
@@ -67,6 +73,20 @@ def checkpoint_outcomes(checkpoint: Path, data: Path, scenes: int, points_per_ra
     return outcomes
 
 
+def label_outcomes(labels: Path, data: Path, scenes: int) -> dict[tuple[str, str], list]:
+    """(view role, "labels") -> every object outcome of the pseudo-labels over the first `scenes` train scenes."""
+    dataset = SceneRayDataset(open_scenes(data, "train"), load_preset("tabletop-small").data, ray_batch=1, pseudo_labels=labels)
+    outcomes = defaultdict(list)
+    for index in tqdm(range(min(scenes, len(dataset))), desc=labels.name, unit="scene"):
+        for view in dataset.full_scene(index).views:
+            label = view.target.pseudo_label.reshape(view.height, view.width).numpy()
+            if (label == NO_LABEL).all():
+                continue
+            instance = view.target.instance.reshape(view.height, view.width).numpy()
+            outcomes[(view.role, "labels")] += object_outcomes(np.maximum(label, 0), instance)
+    return outcomes
+
+
 def report(name: str, outcomes: dict[tuple[str, str], list]) -> str:
     lines = [f"## {name}", "", "| views | masks | object size | objects | mean best IoU | found | merged | lost |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for (role, kind), rows in sorted(outcomes.items(), key=lambda item: (item[0][0] != "source", item[0][1])):
@@ -80,12 +100,15 @@ def report(name: str, outcomes: dict[tuple[str, str], list]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("checkpoints", type=Path, nargs="+")
+    parser.add_argument("checkpoints", type=Path, nargs="*")
+    parser.add_argument("--labels", type=Path, help="score this pseudo-label folder on train scenes instead")
     parser.add_argument("--data", type=Path, default=Path("data/tabletop-64"))
     parser.add_argument("--scenes", type=int, default=11)
     parser.add_argument("--points-per-ray", type=int, default=64)
     args = parser.parse_args()
     configure_cpu_runtime()
+    if args.labels:
+        print(report(str(args.labels), label_outcomes(args.labels, args.data, args.scenes)))
     for checkpoint in args.checkpoints:
         print(report(str(checkpoint), checkpoint_outcomes(checkpoint, args.data, args.scenes, args.points_per_ray)))
 
