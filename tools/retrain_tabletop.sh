@@ -16,8 +16,8 @@ runs="${2:-runs/retrain}"
 recipe="models/slotlifter-tabletop.run"
 labels="$runs/rgbd-labels"
 
-# stage NAME STEPS CONFIG INIT [--pseudo-labels]: train $runs/NAME to STEPS steps from INIT's weights
-# (INIT "-" for random weights); leaves $runs/NAME/checkpoints/step_<STEPS>.pt.
+# stage NAME STEPS CONFIG INIT [labels]: train $runs/NAME to STEPS steps from INIT's weights
+# (INIT "-" for random weights; "labels" adds the RGB-D labels); leaves $runs/NAME/checkpoints/step_<STEPS>.pt.
 stage() {
     local name="$1" steps="$2" config="$3" init="$4" with_labels="${5:-}"
     local out="$runs/$name" final
