@@ -18,9 +18,9 @@ def _flag(command: list[str], name: str) -> str | None:
     return command[command.index(name) + 1] if name in command else None
 
 
-def test_every_stage_starts_from_a_file_an_earlier_stage_writes():
+def test_every_stage_starts_from_a_file_an_earlier_stage_writes(tmp_path):
     written = set()
-    for command in _printed_commands("DATA", "RUNS"):
+    for command in _printed_commands("DATA", str(tmp_path)):
         if command[:2] == ["slotlifter", "train"]:
             assert (ROOT / _flag(command, "--config")).is_file(), command
             assert _flag(command, "--data") == "DATA"
@@ -37,13 +37,13 @@ def test_every_stage_starts_from_a_file_an_earlier_stage_writes():
     assert command[:2] == ["slotlifter", "eval"] and _flag(command, "--split") == "test"
 
 
-def test_only_the_first_stage_starts_from_random_weights():
-    trains = [c for c in _printed_commands() if c[:2] == ["slotlifter", "train"]]
+def test_only_the_first_stage_starts_from_random_weights(tmp_path):
+    trains = [c for c in _printed_commands("DATA", str(tmp_path)) if c[:2] == ["slotlifter", "train"]]
     assert ["--init-from" in c for c in trains] == [False] + [True] * (len(trains) - 1)
 
 
-def test_the_stages_with_labels_read_the_labels_the_script_makes():
-    commands = _printed_commands("DATA", "RUNS")
+def test_the_stages_with_labels_read_the_labels_the_script_makes(tmp_path):
+    commands = _printed_commands("DATA", str(tmp_path))
     labels = _flag(commands[0], "--out")
     assert {_flag(c, "--pseudo-labels") for c in commands if "--pseudo-labels" in c} == {labels}
 
