@@ -1,5 +1,5 @@
 # Session 47: session44/edges10-ft.yaml (stage 10's partition recipe) unchanged but for the seed of the data order and
-# the rays each step draws (train.seed 2; stage 10's run had 0, session 47's second draw 1), from the same start (stage 9's file): how far two
+# the rays each step draws (train.seed 2; stage 10's run had 0, session 47's second draw 1), from the same start (stage 9's file): how far three
 # draws of one recipe lie apart on val 40-69, against which every single-run comparison since session 37 stands.
 model:
   decoder:
