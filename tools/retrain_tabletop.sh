@@ -7,6 +7,9 @@
 # DATA is made by `slotlifter sim generate` (README, "Simulated data"). Stop it at any point and
 # run it again: a finished stage is skipped, a stopped one resumes from its last checkpoint
 # (`--resume` continues exactly). What each stage is for: models/slotlifter-tabletop.md.
+# A run whose density dies (nothing rendered for 100 steps: `DeadDensityError`; the first stage did
+# so with seed 0 here in session 48) stops the script: move its folder away, give its config
+# another `train.seed`, run the script again.
 set -euo pipefail
 
 run=""
@@ -41,8 +44,8 @@ export_stage() {
 }
 
 $run slotlifter pseudo-labels --rgbd tabletop-small --data "$data" --out "$labels" --roles source novel
-# stage 8: the partition from random weights, the depth loss raised, then the colour path three times
-stage scratch 5000 session29/scratch-guided.yaml - labels
+# stage 8: the partition from random weights (session 29's recipe, seed 2), the depth loss raised, then the colour path three times
+stage scratch 5000 session48/scratch-guided-seed2.yaml - labels
 stage depth 1000 session29/depth1.yaml "$runs/scratch/checkpoints/step_0005000.pt" labels
 stage colour 2500 session29/colour.yaml "$runs/depth/checkpoints/step_0001000.pt"
 stage colour-p64 1000 session30/colour-p64.yaml "$runs/colour/checkpoints/step_0002500.pt"

@@ -8,6 +8,9 @@ SIGINT/SIGTERM and at the end it writes a checkpoint that `--resume` continues f
 
 Run folder: config.yaml (the resolved preset), metrics.jsonl (a row per validation),
 tensorboard/, checkpoints/step_NNNNNNN.pt (the last few) and checkpoints/best.pt (best val FG-ARI).
+
+A run whose rendered density stays zero on every training ray stops with DeadDensityError
+instead of training on for hours: see `check_density`.
 """
 
 from __future__ import annotations
@@ -60,6 +63,16 @@ from slotlifter_node.types import LocalityBox, RenderOutput
 
 RAY_ROLES = {"all": ("source", "novel"), "source": ("source",), "novel": ("novel",)}
 
+# The density is a ReLU of the decoder's slot logits (spec Eq. 4): once every logit is negative,
+# no gradient reaches them and nothing renders again. The tabletop recipe from random weights did
+# that by step 175 and stayed so to step 1300 (models/slotlifter-tabletop.md, session 48); live
+# runs render some opacity on every step, so this many steps in a row of none means a dead run.
+DEAD_DENSITY_STEPS = 100
+
+
+class DeadDensityError(RuntimeError):
+    """The rendered density has been zero on every training ray for DEAD_DENSITY_STEPS steps."""
+
 
 @dataclass(frozen=True)
 class TrainOptions:
@@ -101,6 +114,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
     loader = _train_loader(options, preset, context, step)
     render_step = _wrap(model, context, options.compile)
     monitor = _monitor(options, preset, context, step)
+    dead_steps = 0
     with StopRequest("saving a checkpoint after this step") as stop:
         for batch in loader:
             schedule = schedule_at(step, train_cfg)
@@ -117,6 +131,7 @@ def _train(options: TrainOptions, context: DistributedContext) -> int:
             grad_norm = nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
             optimizer.step()
             step += 1
+            dead_steps = check_density(output.opacity, dead_steps, step, options.out, context)
             losses = _step_losses(loss, colour_loss, depth_loss, guidance, grad_norm, context)  # every rank joins the reduction
             if monitor is not None:
                 monitor.after_step(step, losses, schedule)
@@ -221,6 +236,20 @@ def training_loss(
     has_surface = torch.isfinite(batch.target_depth)
     depth = torch.stack([(p.depth.float() - batch.target_depth)[has_surface].abs().mean() for p in passes]).mean()
     return colour_weight * colour + depth_weight * depth, colour, depth
+
+
+def check_density(opacity: Tensor, dead_steps: int, step: int, run_dir: Path, context: DistributedContext) -> int:
+    """opacity [B, R] of this step's rays -> the number of steps in a row, up to this one, that
+    rendered nothing on any rank; DeadDensityError when it reaches DEAD_DENSITY_STEPS."""
+    dead_steps = 0 if any_rank(bool(opacity.detach().max() > 0), context) else dead_steps + 1
+    if dead_steps >= DEAD_DENSITY_STEPS:
+        raise DeadDensityError(
+            f"{run_dir}: the rendered density has been zero on every training ray for {dead_steps} steps in a row "
+            f"(steps {step - dead_steps + 1}-{step}): the decoder's slot logits are all negative, so no gradient "
+            "reaches them and the run cannot recover. Start it again in a new run folder with another train.seed "
+            "or a lower train.lr (its checkpoints so far are kept)."
+        )
+    return dead_steps
 
 
 def _step_losses(

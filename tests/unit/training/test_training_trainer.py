@@ -17,7 +17,9 @@ import yaml
 from slotlifter_node.perception.mask_refinement import MaskRefinement
 from slotlifter_node.perception.surface_masks import SurfaceMasks
 from slotlifter_node.training.evaluate import EvalOptions, evaluate, score_scene
-from slotlifter_node.training.trainer import TrainOptions, latest_checkpoint, train, training_loss
+from slotlifter_node.training import trainer
+from slotlifter_node.training.distributed import DistributedContext
+from slotlifter_node.training.trainer import DeadDensityError, TrainOptions, check_density, latest_checkpoint, train, training_loss
 from slotlifter_node.types import RenderOutput
 from slotlifter_sim.generate import rerender
 from tiny_model import TINY_MODEL, generate_tiny_dataset
@@ -99,6 +101,30 @@ def test_init_from_warm_starts_a_grown_model_and_only_a_new_run(straight_run, da
     assert set(after) - set(before) == {"encoder.input_skip.weight", "encoder.input_skip.bias"}
     with pytest.raises(ValueError, match="--init-from starts a new run"):
         train(replace(options, steps=5))
+
+
+def test_density_watch_counts_steps_that_render_nothing_and_resets_on_any_opacity(tmp_path):
+    one_process = DistributedContext(rank=0, world_size=1, device=torch.device("cpu"))
+    nothing, something = torch.zeros(2, 8), torch.zeros(2, 8).index_fill_(1, torch.tensor([3]), 1e-3)
+    dead_steps = 0
+    for step in range(1, trainer.DEAD_DENSITY_STEPS):
+        dead_steps = check_density(nothing, dead_steps, step, tmp_path, one_process)
+    assert dead_steps == trainer.DEAD_DENSITY_STEPS - 1
+    assert check_density(something, dead_steps, trainer.DEAD_DENSITY_STEPS, tmp_path, one_process) == 0
+    with pytest.raises(DeadDensityError, match=rf"{tmp_path}.*for {trainer.DEAD_DENSITY_STEPS} steps in a row \(steps 2-"):
+        check_density(nothing, trainer.DEAD_DENSITY_STEPS - 1, trainer.DEAD_DENSITY_STEPS + 1, tmp_path, one_process)
+
+
+@pytest.mark.slow  # seconds unloaded; minutes on a busy 2-core machine
+def test_a_run_whose_density_died_stops_with_a_clear_error(straight_run, data_dir, overrides, tmp_path, monkeypatch):
+    # exp(-1e4) is 0 in float32: every point's density and its gradient are zero, as in a run whose slot logits all went negative
+    checkpoint = torch.load(straight_run / "checkpoints" / "step_0000020.pt", weights_only=True)
+    checkpoint["model"]["decoder.log_density_scale"].fill_(-1e4)
+    dead = tmp_path / "dead.pt"
+    torch.save(checkpoint, dead)
+    monkeypatch.setattr(trainer, "DEAD_DENSITY_STEPS", 3)
+    with pytest.raises(DeadDensityError, match=r"for 3 steps in a row \(steps 1-3\)"):
+        train(_options(data_dir, overrides, tmp_path / "run", steps=10, init_from=dead))
 
 
 COLOUR_PATH = ["decoder.slot_to_point", "decoder.lifted_to_colour", "decoder.colour_mlp"]
