@@ -245,9 +245,9 @@ def check_density(opacity: Tensor, dead_steps: int, step: int, run_dir: Path, co
     if dead_steps >= DEAD_DENSITY_STEPS:
         raise DeadDensityError(
             f"{run_dir}: the rendered density has been zero on every training ray for {dead_steps} steps in a row "
-            f"(steps {step - dead_steps + 1}-{step}): the decoder's slot logits are all negative, so no gradient "
-            "reaches them and the run cannot recover. Start it again in a new run folder with another train.seed "
-            "or a lower train.lr (its checkpoints so far are kept)."
+            f"(steps {step - dead_steps + 1}-{step}): the density, a ReLU of the decoder's slot logits, is zero at every "
+            "point, so no gradient reaches those logits and the run cannot recover. Start it again in a new run folder "
+            "with another train.seed or a lower train.lr (its checkpoints so far are kept)."
         )
     return dead_steps
 

@@ -2,6 +2,7 @@
 SIGINT checkpointing, then `slotlifter eval` (and through another rig)."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -103,7 +104,7 @@ def test_init_from_warm_starts_a_grown_model_and_only_a_new_run(straight_run, da
         train(replace(options, steps=5))
 
 
-def test_density_watch_counts_steps_that_render_nothing_and_resets_on_any_opacity(tmp_path):
+def test_check_density_counts_steps_that_render_nothing_and_resets_on_any_opacity(tmp_path):
     one_process = DistributedContext(rank=0, world_size=1, device=torch.device("cpu"))
     nothing, something = torch.zeros(2, 8), torch.zeros(2, 8).index_fill_(1, torch.tensor([3]), 1e-3)
     dead_steps = 0
@@ -111,7 +112,7 @@ def test_density_watch_counts_steps_that_render_nothing_and_resets_on_any_opacit
         dead_steps = check_density(nothing, dead_steps, step, tmp_path, one_process)
     assert dead_steps == trainer.DEAD_DENSITY_STEPS - 1
     assert check_density(something, dead_steps, trainer.DEAD_DENSITY_STEPS, tmp_path, one_process) == 0
-    with pytest.raises(DeadDensityError, match=rf"{tmp_path}.*for {trainer.DEAD_DENSITY_STEPS} steps in a row \(steps 2-"):
+    with pytest.raises(DeadDensityError, match=rf"{re.escape(str(tmp_path))}.*for {trainer.DEAD_DENSITY_STEPS} steps in a row \(steps 2-"):
         check_density(nothing, trainer.DEAD_DENSITY_STEPS - 1, trainer.DEAD_DENSITY_STEPS + 1, tmp_path, one_process)
 
 
