@@ -3,6 +3,7 @@
 #
 #     bash tools/retrain_tabletop.sh [DATA] [RUNS]      # defaults: data/tabletop-64 runs/retrain
 #     bash tools/retrain_tabletop.sh --print [DATA] [RUNS]   # what it would run now, nothing run
+#     bash tools/retrain_tabletop.sh --also CHANGE.yaml [DATA] [RUNS]   # CHANGE applied over every training stage's recipe
 #
 # DATA is made by `slotlifter sim generate` (README, "Simulated data"). Stop it at any point and
 # run it again: a finished stage is skipped, a stopped one resumes from its last checkpoint
@@ -13,7 +14,18 @@
 set -euo pipefail
 
 run=""
+also=()
 if [[ "${1:-}" == "--print" ]]; then run="echo"; shift; fi
+# --also: a change tried on the whole chain (say a model option); its run folders are then its own, not the recipe's.
+if [[ "${1:-}" == "--also" ]]; then
+    if [[ ! -f "${2:-}" ]]; then echo "retrain_tabletop.sh: --also needs a YAML file, got '${2:-}'" >&2; exit 2; fi
+    also=(--config "$2"); shift 2
+fi
+# A flag anywhere else (a --print after the folders, --print after --also) would otherwise start a real run: refuse it.
+for arg in "$@"; do
+    if [[ "$arg" == -* ]]; then echo "retrain_tabletop.sh: unknown or misplaced option $arg (--print goes first)" >&2; exit 2; fi
+done
+if (( $# > 2 )); then echo "retrain_tabletop.sh: at most two arguments, DATA and RUNS; got $#: $*" >&2; exit 2; fi
 data="${1:-data/tabletop-64}"
 runs="${2:-runs/retrain}"
 recipe="models/slotlifter-tabletop.run"
@@ -25,7 +37,7 @@ stage() {
     local name="$1" steps="$2" config="$3" init="$4" with_labels="${5:-}"
     local out="$runs/$name" final
     final="$out/checkpoints/$(printf 'step_%07d.pt' "$steps")"
-    local args=(--preset tabletop-small --data "$data" --out "$out" --steps "$steps" --config "$recipe/$config")
+    local args=(--preset tabletop-small --data "$data" --out "$out" --steps "$steps" --config "$recipe/$config" "${also[@]}")
     if [[ -n "$with_labels" ]]; then args+=(--pseudo-labels "$labels"); fi
     if [[ -f "$final" ]]; then return; fi
     if compgen -G "$out/checkpoints/step_*.pt" > /dev/null; then

@@ -19,7 +19,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", required=True, type=Path, help="run folder: config, checkpoints, TensorBoard logs, metrics.jsonl")
     parser.add_argument("--resume", action="store_true", help="continue from the run folder's latest checkpoint")
     parser.add_argument("--steps", type=int, default=None, help="total optimiser steps (default: the preset's train.max_steps)")
-    parser.add_argument("--config", type=Path, default=None, help="YAML of nested preset overrides, e.g. 'train: {lr: 1.0e-4}'")
+    parser.add_argument(
+        "--config", type=Path, action="append", default=None,
+        help="YAML of nested preset overrides, e.g. 'train: {lr: 1.0e-4}'; give it again to apply another file over it",
+    )
     parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     parser.add_argument("--compile", action="store_true", help="torch.compile the training step")
     parser.add_argument("--workers", type=int, default=0, help="data-loading worker processes (default: %(default)s)")
@@ -36,7 +39,7 @@ def run(args) -> int:
         out=args.out,
         resume=args.resume,
         steps=args.steps,
-        config=args.config,
+        config=tuple(args.config or ()),
         device=args.device,
         compile=args.compile,
         workers=args.workers,

@@ -237,6 +237,12 @@ class DecoderConfig:
     0.003, step 0.0025, depth_edge 0.1 and refine: val scenes 40-59 PSNR 29.50 -> 29.83 dB (models/slotlifter-tabletop.md,
     session 42); tolerances that fine need depth as exact as the simulator's, a real sensor's its noise."""
 
+    density_activation: Literal["relu", "softplus"] = "relu"
+    """What turns a point's slot logits into density (Eq. 4): the paper's ReLU, or softplus. Once every
+    logit of every training point is negative a ReLU renders nothing and passes no gradient back, and
+    the run cannot recover (a tabletop first stage did so at step 175 with seed 0,
+    models/slotlifter-tabletop.md, session 48); softplus is never zero. Not in the paper."""
+
     separate_appearance: bool = False
     """A second decoder of the same shape, with weights of its own, renders the colour (its own
     density, slot mixture and colour, backdrop probe included); this one then renders only depth,
@@ -261,6 +267,8 @@ class DecoderConfig:
             raise ValueError("DecoderConfig.unseen_surface_fill paints unseen_fill's colour where occlusion_margin says no view sees: set both")
         if self.backdrop_beyond_measured is not None and not self.backdrop_grid:
             raise ValueError("DecoderConfig.backdrop_beyond_measured paints the backdrop's probe colour: set backdrop_grid > 0 too")
+        if self.density_activation not in ("relu", "softplus"):
+            raise ValueError(f"DecoderConfig.density_activation must be 'relu' or 'softplus', got {self.density_activation!r}")
         if self.surface_source_mean is not None:
             if not 0.0 < self.surface_source_mean <= 1.0:
                 raise ValueError(f"DecoderConfig.surface_source_mean is a share in (0, 1] (None = off), got {self.surface_source_mean!r}")

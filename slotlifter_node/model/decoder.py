@@ -127,6 +127,7 @@ class PointDecoder(nn.Module):
         self.to_key = xavier_linear(slot_dim, point_dim)
         self.slot_to_point = xavier_linear(slot_dim, point_dim)
         self.log_density_scale = nn.Parameter(torch.zeros(()))  # s_sigma of Eq. 4, exp(0) = 1 at init
+        self.density_activation = F.softplus if config.density_activation == "softplus" else F.relu
         layers: list[nn.Module] = []
         width = point_dim
         for _ in range(config.colour_layers):
@@ -165,7 +166,7 @@ class PointDecoder(nn.Module):
         logits = self.to_query(x) @ self.to_key(slots).transpose(1, 2) / math.sqrt(x.shape[-1])  # [B, N, K+1]
         masked = logits if outside_box is None else _locality(logits, outside_box)
         slot_weights = torch.softmax(masked, dim=-1)
-        density = self.log_density_scale.exp() * (slot_weights[..., 1:] * F.relu(logits[..., 1:])).sum(dim=-1)
+        density = self.log_density_scale.exp() * (slot_weights[..., 1:] * self.density_activation(logits[..., 1:])).sum(dim=-1)
         if self.density_correction is not None:
             density = density * self.density_correction(x).exp()
         colour = self._colour(x, lifted, embedding, slot_weights @ slots, views) if with_colour else None

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from slotlifter_node.config import Preset
+from slotlifter_node.model.config import ModelConfig
 from slotlifter_node.model.presets import (
     PresetError,
     preset_from_dict,
@@ -131,9 +132,12 @@ def load_weights_into(model: SlotLifter, path: str | Path) -> list[str]:
     """Warm start: copy a checkpoint's weights into a model whose architecture may have grown
     (e.g. a new encoder branch). Returns the names of the parameters it had no weights for,
     which keep their initial values. A weight of another shape, or one the model has no place
-    for, fails naming it: that is another architecture, not a grown one."""
+    for, fails naming it: that is another architecture, not a grown one; so does a checkpoint
+    whose density activation differs (the same shapes, but its logits were trained for the other)."""
     path = Path(path)
-    weights = _read(path, "cpu")["model"]
+    content = _read(path, "cpu")
+    _check_density_activation(path, content["config"].get("model", {}).get("decoder", {}).get("density_activation", "relu"), model.config)
+    weights = content["model"]
     own = model.state_dict()
     unknown = sorted(set(weights) - set(own))
     misshaped = sorted(name for name in set(weights) & set(own) if weights[name].shape != own[name].shape)
@@ -144,6 +148,14 @@ def load_weights_into(model: SlotLifter, path: str | Path) -> list[str]:
         raise CheckpointError(f"{path}: weights do not fit this model: {'; '.join(listed[:8])}")
     model.load_state_dict({name: value.to(own[name].dtype) for name, value in weights.items()}, strict=False)
     return sorted(set(own) - set(weights))
+
+
+def _check_density_activation(path: Path, trained_for: str, config: ModelConfig) -> None:
+    if trained_for != config.decoder.density_activation:
+        raise CheckpointError(
+            f"{path}: its weights were trained with decoder.density_activation {trained_for!r}, not "
+            f"{config.decoder.density_activation!r}: the same weights would render another density; set {trained_for!r}"
+        )
 
 
 def export_half(source: str | Path, destination: str | Path) -> Path:
@@ -161,6 +173,7 @@ def reconfigure(source: str | Path, destination: str | Path, overrides: dict, *,
         changed = with_overrides(preset, overrides)
     except PresetError as error:
         raise CheckpointError(f"{source}: {error}") from None
+    _check_density_activation(Path(source), preset.model.decoder.density_activation, changed.model)
     twin = SlotLifter(changed.model)
     try:
         twin.load_state_dict(model.state_dict())

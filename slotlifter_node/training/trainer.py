@@ -36,7 +36,7 @@ from slotlifter_node.data.datasets import (
     open_scenes,
 )
 from slotlifter_node.data.pseudo_label_files import INFO_FILE, label_path
-from slotlifter_node.model.presets import load_preset, preset_to_dict
+from slotlifter_node.model.presets import PresetError, load_preset, preset_to_dict, with_overrides
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.precision import autocast
 from slotlifter_node.stop_request import StopRequest
@@ -84,8 +84,9 @@ class TrainOptions:
     resume: bool = False
     steps: int | None = None
     """Overrides train.max_steps (e.g. to extend a finished run with --resume)."""
-    config: Path | None = None
-    """YAML file of nested preset overrides, e.g. {train: {lr: 1.0e-4}}."""
+    config: Path | tuple[Path, ...] | None = None
+    """YAML file(s) of nested preset overrides, e.g. {train: {lr: 1.0e-4}}, applied in order: a
+    later file wins where two set the same field (a stage's recipe, then a change tried on every stage)."""
     device: str = "cpu"
     compile: bool = False
     workers: int = 0
@@ -247,7 +248,8 @@ def check_density(opacity: Tensor, dead_steps: int, step: int, run_dir: Path, co
             f"{run_dir}: the rendered density has been zero on every training ray for {dead_steps} steps in a row "
             f"(steps {step - dead_steps + 1}-{step}): the density, a ReLU of the decoder's slot logits, is zero at every "
             "point, so no gradient reaches those logits and the run cannot recover. Start it again in a new run folder "
-            "with another train.seed or a lower train.lr (its checkpoints so far are kept)."
+            "with another train.seed, a lower train.lr or model.decoder.density_activation softplus, which is never zero "
+            "(its checkpoints so far are kept)."
         )
     return dead_steps
 
@@ -276,12 +278,16 @@ def _autocast(device: torch.device):
 
 
 def _resolve_preset(options: TrainOptions) -> Preset:
-    overrides = {}
-    if options.config is not None:
-        overrides = yaml.safe_load(Path(options.config).read_text()) or {}
+    preset = load_preset(options.preset)
+    files = (options.config,) if isinstance(options.config, (str, Path)) else options.config or ()
+    for file in files:
+        overrides = yaml.safe_load(Path(file).read_text()) or {}
         if not isinstance(overrides, dict):
-            raise ValueError(f"{options.config}: expected a mapping of preset overrides, e.g. {{train: {{lr: 1.0e-4}}}}")
-    preset = load_preset(options.preset, overrides)
+            raise ValueError(f"{file}: expected a mapping of preset overrides, e.g. {{train: {{lr: 1.0e-4}}}}")
+        try:
+            preset = with_overrides(preset, overrides)
+        except PresetError as error:
+            raise PresetError(f"{file}: {error}") from None
     if options.steps is not None:
         preset = replace(preset, train=replace(preset.train, max_steps=options.steps))
     return preset

@@ -75,6 +75,28 @@ def test_the_density_correction_starts_as_the_plain_model_and_scales_density_onl
     torch.testing.assert_close(after.slot_weights, before.slot_weights)  # the partition stays
 
 
+@pytest.mark.parametrize("activation", ["relu", "softplus"])
+def test_a_softplus_density_lives_where_every_logit_is_negative_and_a_relu_one_dies(activation):
+    config = tiny_config()
+    decoder = SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, density_activation=activation))).decoder
+    with torch.no_grad():  # every point's logit for every slot: ones . -ones / sqrt(D) < 0
+        for layer, sign in ((decoder.to_query, 1.0), (decoder.to_key, -1.0)):
+            layer.weight.zero_()
+            layer.bias.fill_(sign)
+    inputs = (torch.randn(1, 16, 16), torch.randn(1, 16, 16), torch.randn(1, 5, 32), 8, None)
+    density = decoder(*inputs, with_colour=False).density
+    density.sum().backward()
+    if activation == "relu":
+        assert torch.all(density == 0) and torch.all(decoder.to_key.bias.grad == 0)
+    else:
+        assert torch.all(density > 0) and decoder.to_key.bias.grad.abs().sum() > 0
+
+
+def test_density_activation_must_be_relu_or_softplus():
+    with pytest.raises(ValueError, match="density_activation"):
+        dataclasses.replace(tiny_config().decoder, density_activation="sigmoid")
+
+
 def test_the_backdrop_adds_no_parameters_and_shows_where_rays_are_transparent():
     plain, with_backdrop = _model(colour_blending=True), _model(colour_blending=True, backdrop_grid=2)
     with torch.no_grad():

@@ -58,3 +58,19 @@ def test_a_finished_stage_is_skipped_and_a_stopped_one_resumes(tmp_path):
     depth = trains[str(tmp_path / "depth")]
     assert "--resume" in depth and "--init-from" not in depth
     assert "--init-from" in trains[str(tmp_path / "colour")]
+
+
+def test_a_misplaced_print_or_a_third_argument_runs_nothing(tmp_path):
+    for args in (["DATA", str(tmp_path), "--print"], ["DATA", str(tmp_path), "extra"]):
+        refused = subprocess.run(["bash", "tools/retrain_tabletop.sh", *args], cwd=ROOT, capture_output=True, text=True)
+        assert refused.returncode == 2 and "retrain_tabletop.sh:" in refused.stderr, refused
+        assert not any(tmp_path.iterdir()), "a refused call made files"
+
+
+def test_also_lays_its_file_over_every_training_stage_and_no_export(tmp_path):
+    change = tmp_path / "change.yaml"
+    change.write_text("model: {decoder: {density_activation: softplus}}\n")
+    commands = _printed_commands("--also", str(change), "DATA", str(tmp_path / "runs"))
+    trains = [c for c in commands if c[:2] == ["slotlifter", "train"]]
+    assert trains and all([flag for flag, value in zip(c, c[1:]) if value == str(change)] == ["--config"] for c in trains)
+    assert all(str(change) not in c for c in commands if c[:2] != ["slotlifter", "train"])

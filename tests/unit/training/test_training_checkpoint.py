@@ -117,6 +117,16 @@ def test_weights_go_into_a_grown_model_but_not_into_another_one(tmp_path, preset
         load_weights_into(SlotLifter(wider.model), path)
 
 
+def test_weights_trained_for_one_density_activation_go_into_no_model_of_the_other(tmp_path, preset):
+    path = save_checkpoint(tmp_path / "c.pt", SlotLifter(preset.model), preset, step=0)
+    softplus = dataclasses.replace(preset.model, decoder=dataclasses.replace(preset.model.decoder, density_activation="softplus"))
+    with pytest.raises(CheckpointError, match=r"trained with decoder\.density_activation 'relu', not 'softplus'"):
+        load_weights_into(SlotLifter(softplus), path)
+    with pytest.raises(CheckpointError, match=r"density_activation 'relu', not 'softplus'"):
+        reconfigure(path, tmp_path / "d.pt", {"model": {"decoder": {"density_activation": "softplus"}}})
+    assert load_weights_into(SlotLifter(preset.model), path) == []
+
+
 def test_averaged_weights_are_the_mean_and_other_models_are_refused(tmp_path, preset):
     torch.manual_seed(0)
     first, second = SlotLifter(preset.model), SlotLifter(preset.model)

@@ -330,3 +330,14 @@ def test_slot_guidance_and_adamw_train_with_a_finer_source_grid(data_dir, tmp_pa
     assert "exp_avg" in next(iter(state["optimizer"]["state"].values()))  # AdamW's moments, not Lion's
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert rows[-1]["step"] == 10 and rows[-1]["train_loss"] > 0
+
+
+def test_config_files_apply_in_order_and_a_bad_one_is_named(data_dir, tmp_path):
+    recipe, change, bad = tmp_path / "recipe.yaml", tmp_path / "change.yaml", tmp_path / "bad.yaml"
+    recipe.write_text(yaml.safe_dump({"train": {"lr": 1.0e-4, "seed": 3}}))
+    change.write_text(yaml.safe_dump({"train": {"lr": 2.0e-4}, "model": {"decoder": {"density_activation": "softplus"}}}))
+    bad.write_text(yaml.safe_dump({"train": {"lr": -1.0}}))
+    preset = trainer._resolve_preset(TrainOptions(preset="tabletop-small", data=data_dir, out=tmp_path, config=(recipe, change)))
+    assert (preset.train.lr, preset.train.seed, preset.model.decoder.density_activation) == (2.0e-4, 3, "softplus")
+    with pytest.raises(ValueError, match=rf"{re.escape(str(bad))}: train: TrainConfig\.lr must be positive"):
+        trainer._resolve_preset(TrainOptions(preset="tabletop-small", data=data_dir, out=tmp_path, config=(recipe, bad)))
