@@ -1,8 +1,9 @@
 """Where a model fails: a `slotlifter eval` report's per-image FG-ARI, grouped by what each image shows.
 
-    python tools/eval_breakdown.py eval/test/report.json --data data/tabletop-64 [--novel]
+    python tools/eval_breakdown.py eval/test/report.json --data data/tabletop-64 [--novel] [--refined]
 
-Prints markdown tables: mean FG-ARI (NV-FG-ARI with --novel) by the number of objects visible in the
+Prints markdown tables: mean FG-ARI (NV-FG-ARI with --novel; the snapped masks' scores of an
+`slotlifter eval --refine-masks` report with --refined) by the number of objects visible in the
 image, by how many of them touch another object, by the smallest object's area and by the
 foreground area, all measured on the ground-truth instance image. Reports made with `--rig` render
 other views than the data set's and are refused.
@@ -46,11 +47,13 @@ def _touches_another(instance: np.ndarray, object_id: int) -> bool:
     return bool(((neighbours > 0) & (neighbours != object_id)).any())
 
 
-def scored_images(report: dict, data_dir: Path, novel: bool) -> list[tuple[ImageFacts, float]]:
+def scored_images(report: dict, data_dir: Path, novel: bool, refined: bool = False) -> list[tuple[ImageFacts, float]]:
     """(facts, score) for every image of the report with a defined score, in report order."""
     if report.get("rig"):
         raise ValueError(f"report was made with --rig {report['rig']}: its views are not the data set's images")
-    metric = "nv_fg_ari" if novel else "fg_ari"
+    metric = ("refined_" if refined else "") + ("nv_fg_ari" if novel else "fg_ari")
+    if refined and report.get("refinement") is None:
+        raise ValueError("report has no refined scores: make it with slotlifter eval --refine-masks")
     pairs = []
     for scene in report["scenes"]:
         directory = scene_dir(data_dir, scene["scene_id"])
@@ -91,9 +94,10 @@ def main() -> None:
     parser.add_argument("report", type=Path)
     parser.add_argument("--data", type=Path, required=True)
     parser.add_argument("--novel", action="store_true", help="NV-FG-ARI on the novel views instead")
+    parser.add_argument("--refined", action="store_true", help="the snapped masks' scores (refined_*) instead of the model's own")
     args = parser.parse_args()
-    pairs = scored_images(json.loads(args.report.read_text()), args.data, args.novel)
-    metric = "NV-FG-ARI" if args.novel else "FG-ARI"
+    pairs = scored_images(json.loads(args.report.read_text()), args.data, args.novel, args.refined)
+    metric = ("refined " if args.refined else "") + ("NV-FG-ARI" if args.novel else "FG-ARI")
     print(f"{len(pairs)} images, mean {metric} {np.mean([score for _, score in pairs]):.3f}")
     for title, key in GROUPINGS.items():
         print(f"\n{title}\n\n| bin | images | mean {metric} |\n| --- | --- | --- |")

@@ -48,7 +48,7 @@ def data_dir(tmp_path_factory):
 
 def _report(data_dir, scores_for):
     scene_id = read_dataset_index(data_dir).splits["test"][0]
-    return {"rig": None, "scenes": [{"scene_id": scene_id, "fg_ari": scores_for(4), "nv_fg_ari": scores_for(2)}]}, scene_id
+    return {"rig": None, "refinement": None, "scenes": [{"scene_id": scene_id, "fg_ari": scores_for(4), "nv_fg_ari": scores_for(2)}]}, scene_id
 
 
 def test_scored_images_pairs_each_view_with_its_ground_truth(data_dir):
@@ -67,3 +67,14 @@ def test_scored_images_refuses_reports_it_cannot_match(data_dir):
         breakdown.scored_images(report, data_dir, novel=False)
     with pytest.raises(ValueError, match="--rig"):
         breakdown.scored_images({**report, "rig": "calibration/rigs/sim-tabletop-3cam.yaml"}, data_dir, novel=False)
+
+
+def test_scored_images_reads_the_snapped_scores_of_a_refined_report(data_dir):
+    report, _ = _report(data_dir, lambda n: [0.5] * n)
+    with pytest.raises(ValueError, match="--refine-masks"):
+        breakdown.scored_images(report, data_dir, novel=False, refined=True)
+    scene = report["scenes"][0]
+    refined = {**report, "refinement": {}, "scenes": [{**scene, "refined_fg_ari": [0.9, 0.8, 0.7, 0.6], "refined_nv_fg_ari": [0.4, 0.3]}]}
+    assert [score for _, score in breakdown.scored_images(refined, data_dir, novel=False, refined=True)] == pytest.approx([0.9, 0.8, 0.7, 0.6])
+    assert [score for _, score in breakdown.scored_images(refined, data_dir, novel=True, refined=True)] == pytest.approx([0.4, 0.3])
+    assert [score for _, score in breakdown.scored_images(refined, data_dir, novel=False)] == pytest.approx([0.5] * 4)
