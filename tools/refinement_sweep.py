@@ -228,7 +228,7 @@ def print_combined(paths: list[Path]) -> None:
         print_row(name, per_scene)
 
 
-def _scene_means(per_scene: list, role: int, metric: int) -> dict[int, float]:
+def scene_means(per_scene: list, role: int, metric: int) -> dict[int, float]:
     """{scene position: its mean of one role's (0 source, 1 novel) metric} for the scenes that scored it."""
     means = {i: metrics.scene_average([scene[role][metric]]) for i, scene in enumerate(per_scene)}
     return {i: mean for i, mean in means.items() if mean is not None}
@@ -244,7 +244,7 @@ def paired_rows(base: dict[str, list], other: dict[str, list]) -> list[str]:
         cells = []
         for role in (0, 1):
             for metric in range(3):
-                result = metrics.paired_difference(_scene_means(base[name], role, metric), _scene_means(other[name], role, metric))
+                result = metrics.paired_difference(scene_means(base[name], role, metric), scene_means(other[name], role, metric))
                 cells.append("n/a" if result is None else f"{result[3]:+.3f} ({result[4]:.3f}, {result[5]})")
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return rows

@@ -6,13 +6,16 @@ the depth input the only change. Prints each pair's paired difference (own masks
 
     python models/slotlifter-tabletop.run/session54/depth_pairs.py
 """
-import json
+import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from slotlifter_node.training import metrics
+
+sys.path.insert(0, "tools")
+from refinement_sweep import combined_scores, scene_means  # noqa: E402
 
 RUN = Path("models/slotlifter-tabletop.run")
 PAIRS = {  # seed: (without depth, with depth)
@@ -23,15 +26,15 @@ PAIRS = {  # seed: (without depth, with depth)
 METRICS = {"FG-ARI": (0, 0), "NV-FG-ARI": (1, 0), "ARI": (0, 1), "NV-ARI": (1, 1), "mIoU": (0, 2), "NV-mIoU": (1, 2)}
 
 
-def scene_means(path: Path, role: int, metric: int) -> dict[int, float]:
+
+
+def own_mask_means(path: Path, role: int, metric: int) -> dict[int, float]:
     """{scene position: the scene's mean of one role's metric} of the own masks in a `--scores-out` file."""
-    per_scene = json.loads(path.read_text())["own masks"]
-    means = {i: metrics.scene_average([scene[role][metric]]) for i, scene in enumerate(per_scene)}
-    return {i: m for i, m in means.items() if m is not None}
+    return scene_means(combined_scores([path])["own masks"], role, metric)
 
 
 pairs = {seed: paths for seed, paths in PAIRS.items() if paths[1].exists()}
-differences = {name: [metrics.paired_difference(*(scene_means(p, *where) for p in pairs[seed])) for seed in pairs]
+differences = {name: [metrics.paired_difference(*(own_mask_means(p, *where) for p in pairs[seed])) for seed in pairs]
                for name, where in METRICS.items()}
 print("| own masks, val 40-69 | " + " | ".join(f"seed {s}: with - without (SE, scenes higher)" for s in pairs)
       + " | mean of the seeds (SD of the seeds) |")
