@@ -3,7 +3,8 @@
     python tools/plot_val_curves.py --metric fg_ari --out curve.png \
         "guided, depth loss=models/slotlifter-tabletop.run/metrics.jsonl" "no depth loss=other/metrics.jsonl"
 
-Each argument is LABEL=PATH to a run's metrics.jsonl (a row per validation).
+Each argument is LABEL=PATH to a run's metrics.jsonl (a row per validation). With --table the same
+values are also printed as a Markdown table, a row per validation step, a column per run.
 """
 
 from __future__ import annotations
@@ -53,11 +54,25 @@ def plot(curves: dict[str, tuple[np.ndarray, np.ndarray]], metric: str) -> np.nd
     return image
 
 
+def markdown_table(curves: dict[str, tuple[np.ndarray, np.ndarray]], metric: str) -> str:
+    """A row per step any run validated at; '-' where a run has no value there."""
+    steps = sorted({float(step) for run_steps, _ in curves.values() for step in run_steps})
+    lines = [f"| {metric} at step | " + " | ".join(curves) + " |", "| --- " * (len(curves) + 1) + "|"]
+    for step in steps:
+        cells = []
+        for run_steps, values in curves.values():
+            hits = values[run_steps == step]
+            cells.append(f"{hits[-1]:.3f}" if hits.size else "-")
+        lines.append(f"| {step:.0f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="LABEL=PATH to a metrics.jsonl")
     parser.add_argument("--metric", default="fg_ari")
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--table", action="store_true", help="also print the values as a Markdown table")
     args = parser.parse_args()
     curves = {}
     for run in args.runs:
@@ -67,6 +82,8 @@ def main() -> int:
         curves[label] = read_curve(Path(path), args.metric)
     cv2.imwrite(str(args.out), plot(curves, args.metric))
     print(f"wrote {args.out}")
+    if args.table:
+        print(markdown_table(curves, args.metric))
     return 0
 
 
