@@ -4,7 +4,7 @@
         "guided, depth loss=models/slotlifter-tabletop.run/metrics.jsonl" "no depth loss=other/metrics.jsonl"
 
 Each argument is LABEL=PATH to a run's metrics.jsonl (a row per validation). With --table the same
-values are also printed as a Markdown table, a row per validation step, a column per run.
+values are printed as a Markdown table, a row per validation step, a column per run.
 """
 
 from __future__ import annotations
@@ -71,17 +71,20 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="LABEL=PATH to a metrics.jsonl")
     parser.add_argument("--metric", default="fg_ari")
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--table", action="store_true", help="also print the values as a Markdown table")
+    parser.add_argument("--out", type=Path, help="the PNG to write")
+    parser.add_argument("--table", action="store_true", help="print the values as a Markdown table")
     args = parser.parse_args()
+    if args.out is None and not args.table:
+        parser.error("nothing to do: give --out, --table or both")
     curves = {}
     for run in args.runs:
         label, _, path = run.partition("=")
         if not path:
             parser.error(f"{run!r}: expected LABEL=PATH")
         curves[label] = read_curve(Path(path), args.metric)
-    cv2.imwrite(str(args.out), plot(curves, args.metric))
-    print(f"wrote {args.out}")
+    if args.out is not None:
+        cv2.imwrite(str(args.out), plot(curves, args.metric))
+        print(f"wrote {args.out}")
     if args.table:
         print(markdown_table(curves, args.metric))
     return 0
