@@ -18,6 +18,6 @@ for pair in scratch:session48/retrain-scratch-seed2 depth:session48/retrain-dept
     if [[ "$stage" == *colour* ]]; then metrics="psnr ssim"; fi  # the partition is frozen there
     for metric in $metrics; do
         echo
-        python tools/plot_val_curves.py --metric "$metric" --table "without depth=$without" "depth input=$with" 
+        python tools/plot_val_curves.py --metric "$metric" --table "without depth=$without" "depth input=$with"
     done
 done
