@@ -26,8 +26,6 @@ PAIRS = {  # seed: (without depth, with depth)
 METRICS = {"FG-ARI": (0, 0), "NV-FG-ARI": (1, 0), "ARI": (0, 1), "NV-ARI": (1, 1), "mIoU": (0, 2), "NV-mIoU": (1, 2)}
 
 
-
-
 def own_mask_means(path: Path, role: int, metric: int) -> dict[int, float]:
     """{scene position: the scene's mean of one role's metric} of the own masks in a `--scores-out` file."""
     return scene_means(combined_scores([path])["own masks"], role, metric)

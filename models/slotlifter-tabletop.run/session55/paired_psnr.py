@@ -1,9 +1,9 @@
 """Session 55: novel-view PSNR per scene of two tools/psnr_ceiling.py outputs (lines "SCENE: ... model_psnr X, ..."),
-paired scene by scene: python THIS A.txt B.txt (B - A)."""
+paired scene by scene with the project's `metrics.paired_difference`: python THIS A.txt B.txt (B - A)."""
 import re
 import sys
 
-import numpy as np
+from slotlifter_node.training import metrics
 
 
 def model_psnr(path: str) -> dict[str, float]:
@@ -16,10 +16,9 @@ def model_psnr(path: str) -> dict[str, float]:
 
 
 a, b = model_psnr(sys.argv[1]), model_psnr(sys.argv[2])
-scenes = [scene for scene in b if scene in a]
-diff = np.array([b[s] - a[s] for s in scenes])
 print(f"Made by: `python models/slotlifter-tabletop.run/session55/paired_psnr.py {sys.argv[1]} {sys.argv[2]}`\n")
-for s in scenes:
-    print(f"{s}: {a[s]:.3f} -> {b[s]:.3f} ({b[s] - a[s]:+.3f})")
-print(f"{len(scenes)} scenes: {np.mean([a[s] for s in scenes]):.3f} -> {np.mean([b[s] for s in scenes]):.3f}, "
-      f"paired {diff.mean():+.3f} (standard error {diff.std(ddof=1) / np.sqrt(len(diff)):.3f}), {int((diff > 0).sum())} higher, {int((diff < 0).sum())} lower")
+for scene in (s for s in b if s in a):
+    print(f"{scene}: {a[scene]:.3f} -> {b[scene]:.3f} ({b[scene] - a[scene]:+.3f})")
+scenes, mean_a, mean_b, diff, error, higher = metrics.paired_difference(a, b)
+print(f"{scenes} scenes: {mean_a:.3f} -> {mean_b:.3f}, paired {diff:+.3f} (standard error {error:.3f}), {higher} higher, "
+      f"{sum(b[s] < a[s] for s in a if s in b)} lower")
