@@ -163,6 +163,32 @@ def scene_row(data: Path, scene_id: str, meta: SceneMeta, rendered: dict[str, tu
     return {key: float(np.nanmean([row[key] for row in per_view])) for key in per_view[0]}
 
 
+TRIAL_COLUMNS = ("model_psnr", "model_psnr_on_object", "model_psnr_on_seen_table", "model_psnr_on_unseen_table", "model_psnr_on_backdrop")
+"""What the model card's trials (one file's variants rendered scene by scene) keep of `scene_row`."""
+
+
+def add_trial_row(scores: dict[str, list[float]], data: Path, scene_id: str, meta: SceneMeta, renderer: "ModelRenderer", index: int) -> None:
+    """Renders scene `index` of the renderer's split as its model stands and appends its `TRIAL_COLUMNS` to `scores`."""
+    with torch.no_grad():
+        row = scene_row(data, scene_id, meta, renderer.novel_views(index, meta), 0.02)
+    for column in TRIAL_COLUMNS:
+        scores[column].append(row[column])
+
+
+def print_trial_means(scores: dict[str, dict[str, list[float]]], start: int, stop: int) -> None:
+    """Each variant's means over val scenes start..stop-1 ({variant: {column: per-scene values}}), paired per scene
+    against the variant "as shipped" where there is one."""
+    print(f"mean over val scenes {start}-{stop - 1} (per image, then per scene; regions NaN-skipping):")
+    base = np.array(scores["as shipped"]["model_psnr"]) if "as shipped" in scores else None
+    for name, values in scores.items():
+        line = f"{name}: " + ", ".join(f"{c.removeprefix('model_psnr_on_') if c != 'model_psnr' else 'all'} {np.nanmean(values[c]):.3f}" for c in TRIAL_COLUMNS)
+        if base is not None:
+            diff = np.array(values["model_psnr"]) - base
+            se = diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else 0.0
+            line += f"; all minus as shipped {diff.mean():+.3f} (se {se:.3f}, {int((diff > 0).sum())} of {len(diff)} higher)"
+        print(line)
+
+
 def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | None) -> dict[str, float]:
     row = {"ceiling_psnr": ceiling.psnr, "ceiling_psnr_seen": ceiling.psnr_seen}
     row |= {f"share_px_{name}": float(mask.mean()) for name, mask in ceiling.regions.items()}

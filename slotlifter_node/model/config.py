@@ -109,6 +109,11 @@ class SurfaceSearch:
     free_space_margin: float = 0.05
     """A point some view measured more than this in front of its surface is empty
     (`measured_depth.measured_free_space`, the decoder's test; 0.1: NV-FG-ARI 0.838)."""
+    free_space_neighbourhood: int = 3
+    """The pixels around a projection whose nearest measured surface that test takes (`measured_depth.measured_free_space`):
+    3, each pixel's 3x3 neighbourhood read bilinearly (the decoder's); 2, the 2x2 pixels a bilinear read takes, which carves
+    the halo the 3x3 test leaves beside an object's silhouette (found there, the table behind takes the object's colour;
+    on the tabletop file, val scenes 40-49 PSNR +0.133 dB: the table some source sees +0.43, the objects -0.43; session 56)."""
     agreement: float = 0.067
     """Of z-depth: a source pixel sees the found point when its measured depth lies within this of it
     (`measured_depth.mean_source_colour`; about tools/psnr_ceiling.py's 2 % at 1 m; 0.03: val scenes 40-59 PSNR the same
@@ -126,6 +131,8 @@ class SurfaceSearch:
         for name in ("window", "tolerance", "step", "free_space_margin", "agreement", "depth_edge"):
             if getattr(self, name) is not None and not getattr(self, name) > 0:
                 raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
+        if self.free_space_neighbourhood not in (2, 3):
+            raise ValueError(f"SurfaceSearch.free_space_neighbourhood must be 2 or 3 (pixels), got {self.free_space_neighbourhood!r}")
 
 
 @dataclass(frozen=True)
@@ -236,6 +243,14 @@ class DecoderConfig:
     along a ray (the default: the masks' search, chosen for them). No parameters. On the tabletop file, tolerance
     0.003, step 0.0025, depth_edge 0.1 and refine: val scenes 40-59 PSNR 29.50 -> 29.83 dB (models/slotlifter-tabletop.md,
     session 42); tolerances that fine need depth as exact as the simulator's, a real sensor's its noise."""
+    background_free_space_neighbourhood: int | None = None
+    """On the rays the model renders as the background slot (its probability over a half), the surface those options
+    read is that of `surface_search` run again with this `SurfaceSearch.free_space_neighbourhood` (2), where it finds
+    one; None = off. The 3x3 test leaves a halo beside each object's silhouette uncarved, where a ray passing the object
+    finds it and the table behind takes the object's colour; the 2x2 test carves the halo and an object's own rim too,
+    so it serves only the rays the model sees as the table. No parameters. On the tabletop file: val scenes 40-49 PSNR
+    +0.134 dB, 50-59 +0.059 (2x2 on every ray: +0.133 / +0.026, the objects -0.4; models/slotlifter-tabletop.md,
+    session 56). Not in the paper."""
 
     density_activation: Literal["relu", "softplus"] = "relu"
     """What turns a point's slot logits into density (Eq. 4): the paper's ReLU, or softplus. Once every
@@ -261,6 +276,8 @@ class DecoderConfig:
         for name in ("free_space_margin", "occlusion_margin", "backdrop_beyond_measured"):
             if getattr(self, name) is not None and getattr(self, name) < 0:
                 raise ValueError(f"DecoderConfig.{name} must be >= 0 (None = off), got {getattr(self, name)}")
+        if self.background_free_space_neighbourhood is not None:
+            SurfaceSearch(free_space_neighbourhood=self.background_free_space_neighbourhood)  # the same check, the same message
         if self.unseen_fill and not self.backdrop_grid:
             raise ValueError("DecoderConfig.unseen_fill reads the backdrop's probe: set backdrop_grid > 0 too")
         if self.unseen_surface_fill and not (self.unseen_fill and self.occlusion_margin is not None):

@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from slotlifter_node.geometry.rays import camera_grid_rays, depth_points
+from slotlifter_node.geometry.rays import camera_grid_rays, depth_points, in_image, project_points
 from slotlifter_node.model.config import SurfaceSearch
 from slotlifter_node.model.lifting import sample_maps
 from slotlifter_node.types import SourceViews
@@ -25,13 +25,18 @@ _NOTHING_IN_FRONT = -1.0e4
 _NOTHING_BEHIND = 1.0e4
 
 
-def measured_free_space(points: Tensor, source: SourceViews, margin: float) -> Tensor:
+def measured_free_space(points: Tensor, source: SourceViews, margin: float, neighbourhood: int = 3) -> Tensor:
     """points [B, N, 3] (model units) -> [B, N] bool: some source view sees the point more than
-    `margin` (model units of z-depth) in front of the nearest surface it measured within a pixel of
-    the point's projection. The nearest of a pixel's 3x3 neighbourhood, so that an object's own
-    silhouette is never carved away by the farther surface beside it; pixels without a measurement
-    (a real sensor's hole is unknown, not empty) and their neighbours carve nothing."""
-    visible, z, nearest = _nearest_measured(points, source, _NOTHING_IN_FRONT)
+    `margin` (model units of z-depth) in front of the nearest surface it measured around the point's
+    projection, so that an object's own silhouette is not carved away by the farther surface beside it.
+    neighbourhood 3: the nearest of each pixel's 3x3 neighbourhood, read bilinearly between pixels (a
+    pixel and more either side); 2: the nearest of the 2x2 pixels a bilinear read takes there, which
+    leaves less of a halo beside a silhouette uncarved. Pixels without a measurement (a real sensor's
+    hole is unknown, not empty) and their neighbours carve nothing."""
+    if neighbourhood == 3:
+        visible, z, nearest = _nearest_measured(points, source, _NOTHING_IN_FRONT)
+    else:
+        visible, z, nearest = _nearest_in_bilinear_support(points, source, _NOTHING_IN_FRONT)
     return (visible & (z < nearest - margin)).any(dim=1)
 
 
@@ -62,6 +67,24 @@ def _nearest_measured(points: Tensor, source: SourceViews, unmeasured: float) ->
     nearest = -F.max_pool2d(-depth.flatten(0, 1)[:, None], kernel_size=3, stride=1, padding=1)
     (measured,), visible, z = sample_maps(points, source, [nearest.unflatten(0, depth.shape[:2])])
     return visible, z, measured[..., 0]
+
+
+def _nearest_in_bilinear_support(points: Tensor, source: SourceViews, unmeasured: float) -> tuple[Tensor, Tensor, Tensor]:
+    """points [B, N, 3] -> visible [B, V, N] (as `lifting.sample_maps`), the points' z-depth in each view [B, V, N],
+    and the nearest depth measured among the 2x2 pixels whose centres surround each projection [B, V, N] (pixels
+    past the image's border count for nothing), `unmeasured` standing in for NaN."""
+    if source.depth is None:
+        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
+    height, width = source.image_size
+    uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2]
+    visible = in_image(uv, z, height, width) & source.view_mask[..., None]
+    depth = source.depth.to(points.dtype).nan_to_num(nan=unmeasured).flatten(0, 1)[:, None]  # [B*V, 1, H, W]
+    # padded by a pixel all round, window (i, j) holds rows i-1, i and columns j-1, j of the image
+    nearest = -F.max_pool2d(F.pad(-depth, (1, 1, 1, 1), value=float("-inf")), kernel_size=2, stride=1)  # [B*V, 1, H+1, W+1]
+    col = ((uv[..., 0] - 0.5).floor() + 1).clamp(0, width).long()
+    row = ((uv[..., 1] - 0.5).floor() + 1).clamp(0, height).long()
+    windows = nearest.reshape(*z.shape[:2], -1)  # [B, V, (H+1)*(W+1)]
+    return visible, z, windows.gather(-1, row * (width + 1) + col)
 
 
 def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tensor:
@@ -114,7 +137,7 @@ def measured_surface_distance(
     distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
     points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
     mismatch = measured_mismatch(points, source, depth_edge=search.depth_edge)[1].min(dim=1).values  # [B, N*S] the best view's
-    candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin)).unflatten(1, distances.shape[1:])
+    candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin, search.free_space_neighbourhood)).unflatten(1, distances.shape[1:])
     found = candidate.any(dim=-1)
     pick = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)  # the first candidate
     mismatch = mismatch.unflatten(1, distances.shape[1:])  # [B, N, S]

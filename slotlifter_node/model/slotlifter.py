@@ -18,7 +18,7 @@ from torch import Tensor, nn
 
 from slotlifter_node.geometry.rays import pixel_centres, pixel_rays
 from slotlifter_node.model.config import ModelConfig
-from slotlifter_node.model.decoder import PointDecoder
+from slotlifter_node.model.decoder import BACKGROUND_SLOT, PointDecoder
 from slotlifter_node.model.embeddings import PointEmbedding
 from slotlifter_node.model.encoder import ResUNetEncoder, depth_input, encoder_input
 from slotlifter_node.model.lifting import FeatureLifting, ViewSamples, sample_views
@@ -208,7 +208,7 @@ class SlotLifter(nn.Module):
     ) -> RenderOutput:
         """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
         depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
-        rendered depth (`measured_surface_distance` with `decoder.surface_search`, best match), the decoder's colour of a point moved
+        rendered depth (`_measured_surface`), the decoder's colour of a point moved
         there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where
         `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface lies outside the
         measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8]) as far as its alpha
@@ -220,7 +220,7 @@ class SlotLifter(nn.Module):
         if (not settings.surface_colour and backdrop_margin is None and not settings.unseen_surface_fill) or self.training or rendered.rgb is None or encoding.source.depth is None:
             return rendered
         search = settings.surface_search
-        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, encoding.source, search, best_match=True)
+        distance, found = self._measured_surface(rays, rendered, encoding.source)
         rgb = rendered.rgb
         if settings.surface_colour:
             nearest = (t - distance[..., None]).abs().argmin(dim=-1, keepdim=True)  # [B, R, 1]
@@ -242,6 +242,19 @@ class SlotLifter(nn.Module):
             share = unseen * (1.0 - beyond_far_weight(rendered.depth, rays.far)) * probe[:, None, 7]
             rgb = torch.lerp(rgb, probe[:, None, 4:7].to(rgb.dtype), share[..., None].to(rgb.dtype))
         return dataclasses.replace(rendered, rgb=rgb)
+
+    def _measured_surface(self, rays: Rays, rendered: RenderOutput, source: SourceViews) -> tuple[Tensor, Tensor]:
+        """Where the measured surface lies along each ray for the colour (`decoder.surface_search`, best match, from
+        the rendered depth; on the rays rendered as background, `decoder.background_free_space_neighbourhood`'s search
+        where it finds one): distance [B, R] and found [B, R]."""
+        settings = self.config.decoder
+        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, settings.surface_search, best_match=True)
+        if settings.background_free_space_neighbourhood is None:
+            return distance, found
+        search = dataclasses.replace(settings.surface_search, free_space_neighbourhood=settings.background_free_space_neighbourhood)
+        on_table, found_there = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, search, best_match=True)
+        use = found_there & (rendered.slot_probs[..., BACKGROUND_SLOT - 1] > 0.5)  # slot_probs leave the empty slot out
+        return torch.where(use, on_table, distance), found | use
 
     def _decode(
         self,

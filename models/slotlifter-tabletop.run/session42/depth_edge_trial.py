@@ -13,14 +13,11 @@ stopped after val scenes 40-41, tried depth_edge 0.03 / 0.05 / 0.1 alone, rims n
 import dataclasses
 import sys
 from pathlib import Path
-import numpy as np
-import torch
 import torch.nn.functional as F
 sys.path.insert(0, "tools")
-from psnr_ceiling import ModelRenderer, scene_row
+from psnr_ceiling import TRIAL_COLUMNS, ModelRenderer, add_trial_row, print_trial_means
 import slotlifter_node.model.measured_depth as measured_depth
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, scene_dir
-from slotlifter_node.model.measured_depth import SurfaceSearch
 
 rims_bilinear_span = measured_depth._depth_span
 
@@ -47,8 +44,7 @@ variants = {"as shipped": {}, "refine": {"refine": True}, "refine edge 0.1": edg
             "finest, share 0.5": edge | finest | {"share": 0.5}, "finest, share 0.4": edge | finest | {"share": 0.4}}
 if len(sys.argv) > 4:  # a choice of them, separated by ";"
     variants = {name: variants[name] for name in sys.argv[4].split(";")}
-columns = ("model_psnr", "model_psnr_on_object", "model_psnr_on_seen_table", "model_psnr_on_unseen_table", "model_psnr_on_backdrop")
-scores = {name: {c: [] for c in columns} for name in variants}
+scores = {name: {c: [] for c in TRIAL_COLUMNS} for name in variants}
 for index in range(start, stop):
     meta = read_scene_meta(scene_dir(data, ids[index]))
     for name, settings in variants.items():
@@ -58,17 +54,6 @@ for index in range(start, stop):
         search = dataclasses.replace(shipped.decoder.surface_search, **settings)
         decoder = dataclasses.replace(shipped.decoder, surface_search=search, surface_source_mean=share)
         renderer.model.config = dataclasses.replace(shipped, decoder=decoder)
-        with torch.no_grad():
-            row = scene_row(data, ids[index], meta, renderer.novel_views(index, meta), 0.02)
-        for c in columns:
-            scores[name][c].append(row[c])
+        add_trial_row(scores[name], data, ids[index], meta, renderer, index)
     print(ids[index], " ".join(f"{name}:{scores[name]['model_psnr'][-1]:.3f}" for name in variants), flush=True)
-print(f"mean over val scenes {start}-{stop - 1} (per image, then per scene; regions NaN-skipping):")
-base = np.array(scores["as shipped"]["model_psnr"]) if "as shipped" in scores else None  # else: no paired differences
-for name in variants:
-    line = f"{name}: " + ", ".join(f"{c.removeprefix('model_psnr_on_') if c != 'model_psnr' else 'all'} {np.nanmean(scores[name][c]):.3f}" for c in columns)
-    if base is not None:
-        diff = np.array(scores[name]["model_psnr"]) - base
-        se = diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else 0.0
-        line += f"; all minus as shipped {diff.mean():+.3f} (se {se:.3f}, {int((diff > 0).sum())} of {len(diff)} higher)"
-    print(line)
+print_trial_means(scores, start, stop)

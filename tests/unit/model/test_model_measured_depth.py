@@ -25,6 +25,7 @@ from slotlifter_node.model.measured_depth import (
 )
 from slotlifter_node.model.render import beyond_far_weight
 from slotlifter_node.model.slotlifter import SlotLifter
+from slotlifter_node.types import RenderOutput
 
 SIZE = 16
 
@@ -70,6 +71,63 @@ def test_an_object_silhouette_is_not_carved_by_the_farther_surface_beside_it():
     in_front_of_the_table = _points_through_pixel(source, 8, 10, torch.tensor([2.0]))
     assert not measured_free_space(on_the_object_edge, source, margin=0.05).any()
     assert measured_free_space(in_front_of_the_table, source, margin=0.05).all()
+
+
+def test_the_bilinear_support_carves_the_halo_beside_a_silhouette_but_not_the_silhouette():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, :8] = 2.0  # an object on the left half, the table farther on the right
+    source = _one_view_with_depth(depth)
+    z = torch.tensor([2.0])
+    next_to_the_object = _points_through_pixel(source, 8, 8, z)  # in front of the table's first pixel
+    on_the_object_edge = _points_through_pixel(source, 8, 7, z)
+    between_them = _points_through_pixel(source, 8, 7.5, z)
+    assert not measured_free_space(next_to_the_object, source, margin=0.05, neighbourhood=3).any()
+    assert measured_free_space(next_to_the_object, source, margin=0.05, neighbourhood=2).all()
+    for point in (on_the_object_edge, between_them):
+        assert not measured_free_space(point, source, margin=0.05, neighbourhood=2).any()
+
+
+def test_the_bilinear_support_ignores_what_lies_past_the_image_border():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, 0] = 2.0
+    source = _one_view_with_depth(depth)
+    z = torch.tensor([2.5])
+    assert not measured_free_space(_points_through_pixel(source, 8, -0.4, z), source, margin=0.05, neighbourhood=2).any()
+    assert measured_free_space(_points_through_pixel(source, 8, SIZE - 0.6, z), source, margin=0.05, neighbourhood=2).all()
+
+
+def test_a_surface_search_rejects_a_free_space_neighbourhood_other_than_2_or_3():
+    with pytest.raises(ValueError, match="free_space_neighbourhood must be 2 or 3"):
+        SurfaceSearch(free_space_neighbourhood=1)
+
+
+def test_the_rays_rendered_as_background_take_the_search_with_the_background_neighbourhood():
+    """decoder.background_free_space_neighbourhood: where the model renders the background slot (probability over a
+    half) and the 2x2 search finds a surface, the colour reads that one; elsewhere the shipped search's."""
+    depth = torch.full((1, 2, 32, 32), 2.5)
+    depth[0, 0, :, :14] = 2.0  # an object's edge in view 0, the table behind it
+    source = dataclasses.replace(random_source(1, 2), depth=depth)
+    config = tiny_config()
+    model = SlotLifter(dataclasses.replace(config, decoder=dataclasses.replace(config.decoder, background_free_space_neighbourhood=2))).eval()
+    rays = rays_of_view(source, 0)
+    background = torch.arange(rays.origins.shape[1]) % 2 == 0  # [R]
+    probs = torch.where(background[:, None], torch.tensor([0.9, 0.05, 0.05]), torch.tensor([0.1, 0.8, 0.1]))[None]
+    rendered = RenderOutput(rgb=None, depth=torch.full(rays.origins.shape[:2], 2.4), opacity=torch.ones(rays.origins.shape[:2]), slot_probs=probs)
+    search = model.config.decoder.surface_search
+    shipped, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, search, best_match=True)
+    sharp, found_sharp = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source,
+                                                   dataclasses.replace(search, free_space_neighbourhood=2), best_match=True)
+    differ = (((shipped - sharp).abs() > 1e-3) | (found != found_sharp))[0]
+    assert (differ & background).any() and (differ & ~background).any()  # both kinds of ray exercised
+    distance, found_any = model._measured_surface(rays, rendered, source)
+    use = background & found_sharp[0]
+    torch.testing.assert_close(distance[0], torch.where(use, sharp[0], shipped[0]))
+    assert torch.equal(found_any[0], found[0] | use)
+
+
+def test_a_background_free_space_neighbourhood_other_than_2_or_3_is_refused():
+    with pytest.raises(ValueError, match="free_space_neighbourhood must be 2 or 3"):
+        dataclasses.replace(tiny_config().decoder, background_free_space_neighbourhood=4)
 
 
 def test_a_view_that_measured_a_nearer_surface_cannot_see_the_point_behind_it():
