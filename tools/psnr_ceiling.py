@@ -36,7 +36,7 @@ from slotlifter_node.data.format import (
 )
 from slotlifter_node.geometry.camera import Camera
 from slotlifter_node.perception.clouds import points_along_rays, points_from_z_depth
-from slotlifter_node.training.metrics import psnr
+from slotlifter_node.training.metrics import paired_difference, psnr
 
 
 @dataclass(frozen=True)
@@ -179,13 +179,12 @@ def print_trial_means(scores: dict[str, dict[str, list[float]]], start: int, sto
     """Each variant's means over val scenes start..stop-1 ({variant: {column: per-scene values}}), paired per scene
     against the variant "as shipped" where there is one."""
     print(f"mean over val scenes {start}-{stop - 1} (per image, then per scene; regions NaN-skipping):")
-    base = np.array(scores["as shipped"]["model_psnr"]) if "as shipped" in scores else None
+    base = dict(enumerate(scores["as shipped"]["model_psnr"])) if "as shipped" in scores else None
     for name, values in scores.items():
         line = f"{name}: " + ", ".join(f"{c.removeprefix('model_psnr_on_') if c != 'model_psnr' else 'all'} {np.nanmean(values[c]):.3f}" for c in TRIAL_COLUMNS)
         if base is not None:
-            diff = np.array(values["model_psnr"]) - base
-            se = diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else 0.0
-            line += f"; all minus as shipped {diff.mean():+.3f} (se {se:.3f}, {int((diff > 0).sum())} of {len(diff)} higher)"
+            scenes, _, _, diff, error, higher = paired_difference(base, dict(enumerate(values["model_psnr"])))
+            line += f"; all minus as shipped {diff:+.3f} (se {error:.3f}, {higher} of {scenes} higher)"
         print(line)
 
 
