@@ -85,9 +85,17 @@ class LiftingConfig:
     visibility-weighted mean and variance over any number of views, then Linear."""
     pe_frequencies: int = 10
     """Sin/cos frequencies 2^0..2^(n-1) per coordinate for point and direction."""
+    occlusion_margin: float | None = None
+    """Not in the paper, which has RGB only. A point's lifted feature leaves out the source views that measured a
+    surface more than this (model units of z-depth) nearer than the point around its projection
+    (`measured_depth.measured_occlusion`): where two objects touch, such a view's pixels there show the other
+    object, and its features blur the border between their slots. A point every view has hidden keeps the views
+    that have it in their images. Needs depth in `SourceViews`. None: every view that has the point in its image."""
 
     def __post_init__(self) -> None:
         require_positive(self, "point_dim", "pe_frequencies")
+        if self.occlusion_margin is not None:
+            require_positive(self, "occlusion_margin")
         if self.view_aggregation not in ("single", "mean_var"):
             raise ValueError(f"LiftingConfig.view_aggregation must be 'single' or 'mean_var', got {self.view_aggregation!r}")
 
@@ -331,9 +339,10 @@ class ModelConfig:
 
     @property
     def reads_measured_depth(self) -> bool:
-        """Whether the model uses `SourceViews.depth` when it is given (the encoder's depth input or
-        the decoder's free space and occlusion tests); callers without depth may pass none."""
-        return self.encoder.depth_input or self.decoder.free_space_margin is not None or self.decoder.occlusion_margin is not None
+        """Whether the model uses `SourceViews.depth` when it is given (the encoder's depth input, the lifting's
+        occlusion test or the decoder's free space and occlusion tests); callers without depth may pass none."""
+        margins = (self.lifting.occlusion_margin, self.decoder.free_space_margin, self.decoder.occlusion_margin)
+        return self.encoder.depth_input or any(margin is not None for margin in margins)
 
     # The short names other stages and the CLI use; each is stored once, in its sub-config.
     @property

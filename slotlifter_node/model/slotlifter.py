@@ -277,7 +277,7 @@ class SlotLifter(nn.Module):
         point_keep = None if keep is None else keep[:, :, None].expand(-1, -1, points_per_ray).reshape(batch, -1)
         blending = with_colour and decoder.colour_blending is not None  # the one reader of the views' cosines
         samples = sample_views(flat_points, encoding.source, encoding.features, encoding.detail, directions=directions if blending else None)
-        lifted = self.lifting(samples, point_keep)
+        lifted = self.lifting(self._lifting_views(samples, flat_points, encoding.source), point_keep)
         embedding = self.embedding(flat_points, directions)
         outside = None if box is None else box.outside(flat_points)
         kept = self._measured_visibility(_kept(samples, point_keep), flat_points, encoding.source)
@@ -311,7 +311,23 @@ class SlotLifter(nn.Module):
         margin = self.config.decoder.occlusion_margin
         if margin is None or source.depth is None:
             return samples
-        return dataclasses.replace(samples, visible=samples.visible & ~measured_occlusion(points, source, margin))
+        return dataclasses.replace(samples, visible=_unoccluded(samples, points, source, margin))
+
+    def _lifting_views(self, samples: ViewSamples, points: Tensor, source: SourceViews) -> ViewSamples:
+        """samples at points [B, N, 3] with the views that measured an occluder in front of a point left out of its
+        lifted feature (`lifting.occlusion_margin`), but for the points every view has hidden, which keep them all
+        rather than lift nothing (unchanged when off or without depth)."""
+        margin = self.config.lifting.occlusion_margin
+        if margin is None or source.depth is None:
+            return samples
+        unoccluded = _unoccluded(samples, points, source, margin)  # [B, V, N]
+        seen = unoccluded.any(dim=1, keepdim=True)
+        return dataclasses.replace(samples, visible=torch.where(seen, unoccluded, samples.visible))
+
+
+def _unoccluded(samples: ViewSamples, points: Tensor, source: SourceViews, margin: float) -> Tensor:
+    """[B, V, N] bool: view v has point n in its image and measured no surface more than `margin` nearer than it."""
+    return samples.visible & ~measured_occlusion(points, source, margin)
 
 
 def _forked(generator: torch.Generator | None) -> torch.Generator | None:

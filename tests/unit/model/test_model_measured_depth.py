@@ -23,6 +23,7 @@ from slotlifter_node.model.measured_depth import (
     measured_surface_distance,
     unseen_by_sources,
 )
+from slotlifter_node.model.lifting import sample_views
 from slotlifter_node.model.render import beyond_far_weight
 from slotlifter_node.model.slotlifter import SlotLifter
 from slotlifter_node.types import RenderOutput
@@ -160,6 +161,69 @@ def test_occluded_views_lose_the_blend_and_only_the_blend():
     torch.testing.assert_close(after.depth, before.depth)
     torch.testing.assert_close(after.slot_probs, before.slot_probs)
     assert (after.rgb - before.rgb).abs().max() > 1e-3
+
+
+def _lifting_model(margin: float | None) -> SlotLifter:
+    torch.manual_seed(0)
+    config = tiny_config()
+    return SlotLifter(dataclasses.replace(config, lifting=dataclasses.replace(config.lifting, occlusion_margin=margin))).eval()
+
+
+def _view0_points_and_samples(model: SlotLifter, source):
+    """Points along every ray of view 0 (z-depths 1-4) and what both views show there."""
+    rays = rays_of_view(source, 0)
+    t = torch.linspace(1.0, 4.0, 8)
+    points = (rays.origins[:, :, None] + t[:, None] * rays.directions[:, :, None]).reshape(1, -1, 3)
+    encoding = model.encode_scene(source)
+    return points, sample_views(points, source, encoding.features)
+
+
+def test_lifting_leaves_out_a_view_that_measured_an_occluder_in_front_of_the_point():
+    depth = torch.full((1, 2, 32, 32), 10.0)
+    depth[:, 1] = 0.5  # view 1 has a wall right in front of it: its pixels show the wall, not the points
+    source = dataclasses.replace(random_source(1, 2), depth=depth)
+    model = _lifting_model(0.05)
+    with torch.no_grad():
+        points, samples = _view0_points_and_samples(model, source)
+        lifted = model._lifting_views(samples, points, source)
+    assert samples.visible[:, 1].any()  # the check below can fail
+    assert not lifted.visible[:, 1].any()
+    assert torch.equal(lifted.visible[:, 0], samples.visible[:, 0])
+
+
+def test_a_point_every_view_has_hidden_keeps_the_views_that_have_it_in_their_images():
+    source = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 0.5))
+    model = _lifting_model(0.05)
+    with torch.no_grad():
+        points, samples = _view0_points_and_samples(model, source)
+        lifted = model._lifting_views(samples, points, source)
+    assert torch.equal(lifted.visible, samples.visible)
+
+
+def test_the_lifting_occlusion_test_reaches_the_slots_and_changes_nothing_when_no_view_is_occluded():
+    plain = _lifting_model(None)
+    occluding = _lifting_model(0.05)
+    occluding.load_state_dict(plain.state_dict())
+    rays = rays_of_view(random_source(1, 2), 0)
+    rendered = {}
+    for wall in (0.5, 10.0):
+        depth = torch.full((1, 2, 32, 32), 10.0)
+        depth[:, 1] = wall
+        source = dataclasses.replace(random_source(1, 2), depth=depth)
+        with torch.no_grad():
+            rendered[wall] = [model.render_rays(model.encode_scene(source), rays) for model in (plain, occluding)]
+    before, after = rendered[0.5]
+    assert (after.slot_probs - before.slot_probs).abs().max() > 1e-3
+    before, after = rendered[10.0]
+    torch.testing.assert_close(after.slot_probs, before.slot_probs)
+    torch.testing.assert_close(after.depth, before.depth)
+
+
+def test_the_lifting_occlusion_margin_must_be_positive_and_makes_the_model_read_depth():
+    with pytest.raises(ValueError, match="occlusion_margin"):
+        dataclasses.replace(tiny_config().lifting, occlusion_margin=0.0)
+    assert not tiny_config().reads_measured_depth
+    assert _lifting_model(0.05).config.reads_measured_depth
 
 
 def test_no_depth_is_a_clear_error():
