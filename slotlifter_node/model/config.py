@@ -89,8 +89,9 @@ class LiftingConfig:
     """Not in the paper, which has RGB only. A point's lifted feature leaves out the source views that measured a
     surface more than this (model units of z-depth) nearer than the point around its projection
     (`measured_depth.measured_occlusion`): where two objects touch, such a view's pixels there show the other
-    object, and its features blur the border between their slots. A point every view has hidden keeps the views
-    that have it in their images. Needs depth in `SourceViews`. None: every view that has the point in its image."""
+    object. A point every view has hidden keeps the views that have it in their images. Needs depth in
+    `SourceViews`. None: every view that has the point in its image. Trained with stage 10's recipe it held the
+    table better and split the objects worse (model card, session 57)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "point_dim", "pe_frequencies")
