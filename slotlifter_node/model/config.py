@@ -258,7 +258,7 @@ class DecoderConfig:
     one; None = off. The 3x3 test leaves a halo beside each object's silhouette uncarved, where a ray passing the object
     finds it and the table behind takes the object's colour; the 2x2 test carves the halo and an object's own rim too,
     so it serves only the rays the model sees as the table. No parameters. On the tabletop file: val scenes 40-49 PSNR
-    +0.134 dB, 50-59 +0.059 (2x2 on every ray: +0.133 / +0.026, the objects -0.4; models/slotlifter-tabletop.md,
+    +0.133 dB, 50-59 +0.059 (2x2 on every ray: +0.133 / +0.026, the objects -0.4; models/slotlifter-tabletop.md,
     session 56). Not in the paper."""
 
     density_activation: Literal["relu", "softplus"] = "relu"
