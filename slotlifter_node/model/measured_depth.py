@@ -61,9 +61,7 @@ def _nearest_measured(points: Tensor, source: SourceViews, unmeasured: float) ->
     """points [B, N, 3] -> visible [B, V, N] (as `lifting.sample_maps`), the points' z-depth in
     each view [B, V, N], and the nearest depth measured in the 3x3 pixels around each projection
     [B, V, N] (bilinear between pixels of the min-filtered map), `unmeasured` standing in for NaN."""
-    if source.depth is None:
-        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
-    depth = source.depth.to(points.dtype).nan_to_num(nan=unmeasured)  # [B, V, H, W]
+    depth = _measured_depth(source).to(points.dtype).nan_to_num(nan=unmeasured)  # [B, V, H, W]
     nearest = -F.max_pool2d(-depth.flatten(0, 1)[:, None], kernel_size=3, stride=1, padding=1)
     (measured,), visible, z = sample_maps(points, source, [nearest.unflatten(0, depth.shape[:2])])
     return visible, z, measured[..., 0]
@@ -73,18 +71,23 @@ def _nearest_in_bilinear_support(points: Tensor, source: SourceViews, unmeasured
     """points [B, N, 3] -> visible [B, V, N] (as `lifting.sample_maps`), the points' z-depth in each view [B, V, N],
     and the nearest depth measured among the 2x2 pixels whose centres surround each projection [B, V, N] (pixels
     past the image's border count for nothing), `unmeasured` standing in for NaN."""
-    if source.depth is None:
-        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
+    depth = _measured_depth(source).to(points.dtype).nan_to_num(nan=unmeasured).flatten(0, 1)[:, None]  # [B*V, 1, H, W]
     height, width = source.image_size
     uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, N, 2]
     visible = in_image(uv, z, height, width) & source.view_mask[..., None]
-    depth = source.depth.to(points.dtype).nan_to_num(nan=unmeasured).flatten(0, 1)[:, None]  # [B*V, 1, H, W]
     # padded by a pixel all round, window (i, j) holds rows i-1, i and columns j-1, j of the image
     nearest = -F.max_pool2d(F.pad(-depth, (1, 1, 1, 1), value=float("-inf")), kernel_size=2, stride=1)  # [B*V, 1, H+1, W+1]
     col = ((uv[..., 0] - 0.5).floor() + 1).clamp(0, width).long()
     row = ((uv[..., 1] - 0.5).floor() + 1).clamp(0, height).long()
     windows = nearest.reshape(*z.shape[:2], -1)  # [B, V, (H+1)*(W+1)]
     return visible, z, windows.gather(-1, row * (width + 1) + col)
+
+
+def _measured_depth(source: SourceViews) -> Tensor:
+    """The source views' measured z-depth [B, V, H, W] (NaN: nothing measured), or a clear error without it."""
+    if source.depth is None:
+        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
+    return source.depth
 
 
 def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tensor:
@@ -101,10 +104,8 @@ def beyond_measured(points: Tensor, source: SourceViews, margin: float) -> Tenso
 def measured_bounds(source: SourceViews) -> tuple[Tensor, Tensor]:
     """-> low, high [B, 3]: the box of the source views' measured points (model units); low > high
     where a scene's views measured nothing. Padded views count for nothing."""
-    if source.depth is None:
-        raise ValueError("measured depth: the source views carry no depth (SourceViews.depth is None)")
     origins, directions = camera_grid_rays(source.intrinsics, source.cam_to_world, *source.image_size)  # [B, V, H*W, 3]
-    depth = source.depth.flatten(2).to(directions.dtype)  # [B, V, H*W]
+    depth = _measured_depth(source).flatten(2).to(directions.dtype)  # [B, V, H*W]
     points = depth_points(origins, directions, source.cam_to_world, depth)
     measured = (depth.isfinite() & source.view_mask[:, :, None])[..., None]
     low = points.masked_fill(~measured, float("inf")).flatten(1, 2).amin(dim=1)
