@@ -247,6 +247,12 @@ class DecoderConfig:
     decoder's colour there, None = off. The two err apart (the mean alone: val scenes 40-59 PSNR -0.56 dB), so
     the mix gains. No parameters. On the tabletop file, share 0.3: val scenes 40-59 PSNR 29.37 -> 29.50 dB,
     60-99 27.73 -> 27.82 (models/slotlifter-tabletop.md, session 41). Not in the paper."""
+    surface_source_view_weighting: float = 0.0
+    """k >= 0: `surface_source_mean`'s mean weighs each source pixel by exp(k (c - c_best)), c the cosine between the
+    rendered ray and that view's ray to the point, c_best the largest among the views that see it; 0 = the plain mean.
+    Highlights move with the camera: the view that looks along the rendered ray shows the nearest to what it sees.
+    No parameters. On the tabletop file, k 2 with the share at 0.5: val scenes 40-59 PSNR +0.059 dB, 60-79 +0.083 (the
+    share at 0.5 alone: -0.008 on 60-79; models/slotlifter-tabletop.md, session 58). Not in the paper."""
     surface_search: SurfaceSearch = field(default_factory=SurfaceSearch)
     """How `surface_colour`, `surface_source_mean` and `backdrop_beyond_measured` look for the measured surface
     along a ray (the default: the masks' search, chosen for them). No parameters. On the tabletop file, tolerance
@@ -300,6 +306,10 @@ class DecoderConfig:
                 raise ValueError(f"DecoderConfig.surface_source_mean is a share in (0, 1] (None = off), got {self.surface_source_mean!r}")
             if not self.surface_colour:
                 raise ValueError("DecoderConfig.surface_source_mean mixes colour at the surface surface_colour finds: set surface_colour too")
+        if not self.surface_source_view_weighting >= 0.0:
+            raise ValueError(f"DecoderConfig.surface_source_view_weighting is a sharpness >= 0 (0 = the plain mean), got {self.surface_source_view_weighting!r}")
+        if self.surface_source_view_weighting > 0.0 and self.surface_source_mean is None:
+            raise ValueError("DecoderConfig.surface_source_view_weighting weighs surface_source_mean's mean: set surface_source_mean too")
 
 
 @dataclass(frozen=True)

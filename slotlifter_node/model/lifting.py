@@ -42,11 +42,15 @@ def sample_views(
     (rgb, feats, *detail_values), visible, _ = sample_maps(points, source, maps)
     if detail_values:
         feats = feats + detail_values[0]
-    cosine = None
-    if directions is not None:
-        from_view = F.normalize(points[:, None] - source.cam_to_world[:, :, None, :3, 3], dim=-1)  # [B, V, N, 3]
-        cosine = (from_view * directions[:, None]).sum(dim=-1)
+    cosine = None if directions is None else view_cosines(points, directions, source)
     return ViewSamples(torch.cat([rgb, feats], dim=-1), visible, cosine)
+
+
+def view_cosines(points: Tensor, directions: Tensor, source: SourceViews) -> Tensor:
+    """points, directions [B, N, 3] (unit) -> [B, V, N] the cosine between each direction and the ray from view v's
+    centre to the point (1 = the source camera looks along it)."""
+    from_view = F.normalize(points[:, None] - source.cam_to_world[:, :, None, :3, 3], dim=-1)  # [B, V, N, 3]
+    return (from_view * directions[:, None]).sum(dim=-1)
 
 
 def sample_maps(points: Tensor, source: SourceViews, maps: list[Tensor], nearest_maps: list[Tensor] = ()) -> tuple[list[Tensor], Tensor, Tensor]:

@@ -16,7 +16,7 @@ from torch import Tensor
 
 from slotlifter_node.geometry.rays import camera_grid_rays, depth_points, in_image, project_points
 from slotlifter_node.model.config import SurfaceSearch
-from slotlifter_node.model.lifting import sample_maps
+from slotlifter_node.model.lifting import sample_maps, view_cosines
 from slotlifter_node.types import SourceViews
 
 # Where a view measured nothing (NaN: a sensor's hole, or nothing within range) neither test changes
@@ -175,14 +175,26 @@ def _best_in_first_run(candidate: Tensor, mismatch: Tensor, first: Tensor) -> Te
     return mismatch.masked_fill(~in_run, float("inf")).argmin(dim=-1, keepdim=True)
 
 
-def mean_source_colour(points: Tensor, source: SourceViews, tolerance: float, depth_edge: float | None = None) -> tuple[Tensor, Tensor]:
+def mean_source_colour(
+    points: Tensor, source: SourceViews, tolerance: float, depth_edge: float | None = None,
+    directions: Tensor | None = None, view_weighting: float = 0.0,
+) -> tuple[Tensor, Tensor]:
     """points [B, N, 3] -> the mean colour [B, N, 3] of the source pixels (bilinear; `measured_mismatch`'s
     depth_edge) whose measured depth lies within `tolerance` of the point's z-depth in their view, and [B, N]
-    bool: some pixel does (the colour is 0 where none does)."""
+    bool: some pixel does (the colour is 0 where none does). directions [B, N, 3] (unit) the rays the points
+    lie on: with view_weighting k > 0 each view's pixel weighs exp(k (c - c_best)), c the cosine between the
+    ray and the view's own ray to the point, c_best the largest among the views that see it."""
     (colours,), seen = on_measured_surface(points, source, tolerance, [source.images], depth_edge)  # [B, V, N, 3], [B, V, N]
-    weight = seen.to(colours.dtype)[..., None]
-    count = weight.sum(dim=1)  # [B, N, 1]
-    return (colours * weight).sum(dim=1) / count.clamp_min(1.0), count[..., 0] > 0
+    weight = seen.to(colours.dtype)
+    if view_weighting > 0.0:
+        if directions is None:
+            raise ValueError("mean_source_colour: view_weighting needs the rays' directions")
+        closeness = view_cosines(points, directions, source).masked_fill(~seen, float("-inf"))  # [B, V, N]
+        best = closeness.amax(dim=1, keepdim=True).clamp_min(-1.0)  # -1 where no view sees the point
+        weight = weight * torch.exp(view_weighting * (closeness - best)).nan_to_num(0.0)
+    weight = weight[..., None]
+    total = weight.sum(dim=1)  # [B, N, 1]
+    return (colours * weight).sum(dim=1) / total.clamp_min(1e-12), seen.any(dim=1)
 
 
 def on_measured_surface(

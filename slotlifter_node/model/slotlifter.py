@@ -229,7 +229,7 @@ class SlotLifter(nn.Module):
             rgb = torch.where(found[..., None], at_surface.rgb, rgb)
         if settings.surface_source_mean is not None:
             points = rays.origins + rays.directions * distance[..., None]  # [B, R, 3]
-            mean, seen = mean_source_colour(points, encoding.source, search.agreement, search.depth_edge)
+            mean, seen = mean_source_colour(points, encoding.source, search.agreement, search.depth_edge, rays.directions, settings.surface_source_view_weighting)
             rgb = torch.where((found & seen)[..., None], torch.lerp(rgb, mean.to(rgb.dtype), settings.surface_source_mean), rgb)
         surface = rays.origins + rays.directions * rendered.depth[..., None]  # [B, R, 3]
         past = torch.zeros_like(found)

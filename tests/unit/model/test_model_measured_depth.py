@@ -1,5 +1,5 @@
 """Measured depth in the model (decoder.free_space_margin, decoder.occlusion_margin, decoder.surface_colour,
-decoder.backdrop_beyond_measured, decoder.surface_source_mean, decoder.surface_search, decoder.unseen_surface_fill): which points the rig's depth empties, which views it
+decoder.backdrop_beyond_measured, decoder.surface_source_mean, decoder.surface_source_view_weighting, decoder.surface_search, decoder.unseen_surface_fill): which points the rig's depth empties, which views it
 says cannot see a point, where it puts the surface, the box it measured anything in, and the colour its pixels agree on."""
 
 from __future__ import annotations
@@ -459,24 +459,55 @@ def test_the_mean_source_colour_averages_only_the_views_whose_measured_depth_agr
     assert not mean_source_colour(point, nothing, tolerance=0.05)[1].any()
 
 
-@pytest.mark.parametrize("search", [SurfaceSearch(), SurfaceSearch(tolerance=0.003, step=0.0025, depth_edge=0.1, refine=True)])
-def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_and_changes_nothing_else(search):
+def test_the_view_weighting_favours_the_view_that_looks_along_the_ray():
+    """decoder.surface_source_view_weighting: two ring cameras of flat colours 0.2 and 0.6 both measure the point at
+    the ring's centre; the ray runs along the second camera's line of sight, so it weighs 1 and the first exp(k (c - 1)):
+    0 gives the plain mean, a large k the second view's colour."""
+    source = random_source(1, 2, SIZE, SIZE)
+    source = dataclasses.replace(source, images=torch.stack([torch.full((3, SIZE, SIZE), 0.2), torch.full((3, SIZE, SIZE), 0.6)])[None])
+    point = torch.zeros(1, 1, 3)
+    _, z = project_points(point, source.intrinsics, source.cam_to_world)  # [1, 2, 1]
+    source = dataclasses.replace(source, depth=z[..., None].expand(-1, -1, SIZE, SIZE).clone())
+    direction = torch.nn.functional.normalize(point - source.cam_to_world[:, 1, :3, 3][:, None], dim=-1)  # [1, 1, 3]
+    first_cosine = (torch.nn.functional.normalize(point - source.cam_to_world[:, 0, :3, 3][:, None], dim=-1) * direction).sum()
+    assert first_cosine < 0.99  # the two views look from apart
+    for k in (0.0, 2.0, 200.0):
+        colour, seen = mean_source_colour(point, source, 0.05, directions=direction, view_weighting=k)
+        weight = torch.exp(k * (first_cosine - 1.0))
+        assert seen.item()
+        torch.testing.assert_close(colour[0, 0], torch.full((3,), ((0.2 * weight + 0.6) / (weight + 1)).item()))
+    torch.testing.assert_close(colour[0, 0], torch.full((3,), 0.6))
+    with pytest.raises(ValueError, match="directions"):
+        mean_source_colour(point, source, 0.05, view_weighting=2.0)
+    decoder = dataclasses.replace(tiny_config().decoder, surface_colour=True, surface_source_mean=0.5)
+    with pytest.raises(ValueError, match="surface_source_view_weighting is a sharpness"):
+        dataclasses.replace(decoder, surface_source_view_weighting=-1.0)
+    with pytest.raises(ValueError, match="set surface_source_mean too"):
+        dataclasses.replace(decoder, surface_source_mean=None, surface_source_view_weighting=2.0)
+
+
+@pytest.mark.parametrize(("search", "view_weighting"), [(SurfaceSearch(), 0.0), (SurfaceSearch(tolerance=0.003, step=0.0025, depth_edge=0.1, refine=True), 0.0),
+                                                       (SurfaceSearch(), 2.0)])
+def test_surface_source_mean_mixes_the_found_rays_with_the_source_pixels_there_and_changes_nothing_else(search, view_weighting):
     """decoder.surface_source_mean: each ray whose measured surface the search (decoder.surface_search) found
-    takes that share of the mean colour of the source pixels that see its surface point; the other rays, and
-    depth, opacity and slot probabilities, stay as with surface_colour alone."""
+    takes that share of the mean colour (weighed by decoder.surface_source_view_weighting along the ray) of the
+    source pixels that see its surface point; the other rays, and depth, opacity and slot probabilities, stay as
+    with surface_colour alone."""
     torch.manual_seed(0)
     measured = dataclasses.replace(random_source(1, 2), depth=torch.full((1, 2, 32, 32), 2.5))
     config = tiny_config(beyond_paper=True, colour_blending=True)
     decoder = dataclasses.replace(config.decoder, surface_colour=True, surface_search=search)
     surface = SlotLifter(dataclasses.replace(config, decoder=decoder)).eval()
-    mixing = SlotLifter(dataclasses.replace(surface.config, decoder=dataclasses.replace(surface.config.decoder, surface_source_mean=0.3))).eval()
+    mixing_decoder = dataclasses.replace(surface.config.decoder, surface_source_mean=0.3, surface_source_view_weighting=view_weighting)
+    mixing = SlotLifter(dataclasses.replace(surface.config, decoder=mixing_decoder)).eval()
     mixing.load_state_dict(surface.state_dict())
     rays = rays_of_view(measured, 0)
     with torch.no_grad():
         before = surface.render_rays(surface.encode_scene(measured), rays)
         after = mixing.render_rays(mixing.encode_scene(measured), rays)
         distance, found = measured_surface_distance(rays.origins, rays.directions, before.depth, measured, search, best_match=True)
-        mean, seen = mean_source_colour(rays.origins + rays.directions * distance[..., None], measured, search.agreement, search.depth_edge)
+        points = rays.origins + rays.directions * distance[..., None]
+        mean, seen = mean_source_colour(points, measured, search.agreement, search.depth_edge, rays.directions, view_weighting)
     mixed = found & seen
     assert mixed.any() and not mixed.all()  # both branches below are exercised
     for name in ("depth", "opacity", "slot_probs"):
