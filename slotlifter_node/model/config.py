@@ -135,10 +135,6 @@ class SurfaceSearch:
     """Move the found point between its neighbours on the ray to where the mismatch, V-shaped about the surface,
     would be zero (`measured_depth._refined_offset`): the search's step alone leaves it up to half a step off
     (alone, on the tabletop file: val scenes 40-49 PSNR +0.014 dB)."""
-    most_views: bool = False
-    """Take the nearest run of the candidates that the most source views agree with, not the nearest run of all: a ray
-    passing beside an object meets the halo of its silhouette, on one view's measured surface, before the table that
-    every view seeing it measured."""
 
     def __post_init__(self) -> None:
         for name in ("window", "tolerance", "step", "free_space_margin", "agreement", "depth_edge"):

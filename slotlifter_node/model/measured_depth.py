@@ -127,8 +127,7 @@ def measured_surface_distance(
     object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
     2 * window / step points in every view). best_match: of the nearest run of such points, take
     the one whose z-depth lies closest to what a view measured, not the run's first (which lies
-    up to `search.tolerance` in front of the surface: enough to blur texture read there). `search.most_views`: of the
-    candidates the most views agree with.
+    up to `search.tolerance` in front of the surface: enough to blur texture read there).
     """
     if origins.shape[1] > chunk_size:
         parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
@@ -138,12 +137,8 @@ def measured_surface_distance(
     offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
     distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
     points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
-    per_view = measured_mismatch(points, source, depth_edge=search.depth_edge)[1]  # [B, V, N*S]
-    mismatch = per_view.min(dim=1).values  # [B, N*S] the best view's
+    mismatch = measured_mismatch(points, source, depth_edge=search.depth_edge)[1].min(dim=1).values  # [B, N*S] the best view's
     candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin, search.free_space_neighbourhood)).unflatten(1, distances.shape[1:])
-    if search.most_views:
-        views = (per_view < search.tolerance).sum(dim=1).unflatten(1, distances.shape[1:]).masked_fill(~candidate, -1)  # [B, N, S]
-        candidate = candidate & (views == views.amax(dim=-1, keepdim=True))
     found = candidate.any(dim=-1)
     pick = candidate.to(torch.uint8).argmax(dim=-1, keepdim=True)  # the first candidate
     mismatch = mismatch.unflatten(1, distances.shape[1:])  # [B, N, S]

@@ -303,25 +303,6 @@ def test_the_best_match_lies_on_the_surface_and_the_first_candidate_in_front_of_
     assert first.item() < surface - search.step / 2
 
 
-def test_most_views_passes_a_halo_one_view_measured_for_the_surface_two_views_did():
-    """SurfaceSearch.most_views: three views on one pose. The first measured z-depth 2 everywhere (an object's
-    halo, in front); the other two 2.5, with 2 on the neighbouring pixel, so that their 3x3 test does not carve the
-    point at 2. The nearest candidate, at 2, is on one view's surface; the one at 2.5 on two views'."""
-    source = random_source(1, 3, SIZE, SIZE)
-    source = dataclasses.replace(source, cam_to_world=source.cam_to_world[:, :1].expand(-1, 3, -1, -1).clone(),
-                                 intrinsics=source.intrinsics[:, :1].expand(-1, 3, -1, -1).clone())
-    behind = torch.full((SIZE, SIZE), 2.5)
-    behind[8, 9] = 2.0
-    source = dataclasses.replace(source, depth=torch.stack([torch.full((SIZE, SIZE), 2.0), behind, behind])[None])
-    origins, directions, per_unit_z = _ray_along_pixel(source, 8, 8)
-    rendered = torch.tensor([[1.2 * per_unit_z]])  # between the two, the window reaching both
-    nearest, found = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch(), best_match=True)
-    most, found_most = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch(most_views=True), best_match=True)
-    assert found.all() and found_most.all()
-    assert abs(nearest.item() - 1.0 * per_unit_z) <= 0.01
-    assert abs(most.item() - 1.5 * per_unit_z) <= 0.01
-
-
 @pytest.mark.parametrize("short_by", [0.303, 0.297, 0.2975])
 def test_refine_puts_the_found_point_on_the_surface_between_the_search_steps(short_by):
     source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
