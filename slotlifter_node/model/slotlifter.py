@@ -209,7 +209,8 @@ class SlotLifter(nn.Module):
         """`rendered` (from samples t [B, R, P]) recoloured, in evaluation, by what the source views' measured
         depth says about each ray: where `decoder.surface_colour` is on and it puts a surface near the
         rendered depth (`_measured_surface`), the decoder's colour of a point moved
-        there, mixed by `decoder.surface_source_mean` with the source pixels that see it; where
+        there, mixed by `decoder.surface_source_mean` with the source pixels that see it (weighed by
+        `decoder.surface_source_view_weighting`); where
         `decoder.backdrop_beyond_measured` is on, it puts none there and the rendered surface lies outside the
         measured box (`beyond_measured`), the backdrop probe's colour (probe [B, 4 or 8]) as far as its alpha
         goes; where `decoder.unseen_surface_fill` is on, it puts none there either and no source view sees the rendered
