@@ -1,6 +1,7 @@
 """Session 58 trial: the background rays' search (decoder.background_free_space_neighbourhood's) taking the nearest
-run of candidates that holds the first candidate the most source views agree with, the whole run (best match in it),
-from md_whole_run.py (commit 5f2062c's measured_depth.py, so changed). python THIS CKPT START STOP"""
+run of candidates that holds the first candidate the most source views agree with, the whole run (best match in it).
+python THIS CKPT START STOP MD.py, MD.py made by `git show 5f2062c:slotlifter_node/model/measured_depth.py > MD.py &&
+patch MD.py models/slotlifter-tabletop.run/session58/md-whole-run.diff`."""
 import importlib.util
 import sys
 from pathlib import Path
@@ -10,8 +11,7 @@ from psnr_ceiling import TRIAL_COLUMNS, ModelRenderer, add_trial_row, print_tria
 import slotlifter_node.model.slotlifter as sl
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, scene_dir
 
-here = Path(__file__).parent
-spec = importlib.util.spec_from_file_location("md_whole_run", here / "md_whole_run.py")
+spec = importlib.util.spec_from_file_location("md_whole_run", sys.argv[4])
 md = importlib.util.module_from_spec(spec); spec.loader.exec_module(md)
 data = Path("data/tabletop-64")
 checkpoint, start, stop = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
