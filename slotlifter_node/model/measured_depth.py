@@ -191,7 +191,7 @@ def mean_source_colour(
             raise ValueError("mean_source_colour: view_weighting needs the rays' directions")
         closeness = view_cosines(points, directions, source).masked_fill(~seen, float("-inf"))  # [B, V, N]
         best = closeness.amax(dim=1, keepdim=True).clamp_min(-1.0)  # -1 where no view sees the point
-        weight = weight * torch.exp(view_weighting * (closeness - best)).nan_to_num(0.0)
+        weight = torch.exp(view_weighting * (closeness - best))  # 0 for the views that do not see it
     weight = weight[..., None]
     total = weight.sum(dim=1)  # [B, N, 1]
     return (colours * weight).sum(dim=1) / total.clamp_min(1e-12), seen.any(dim=1)
