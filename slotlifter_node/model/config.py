@@ -131,13 +131,17 @@ class SurfaceSearch:
     """`measured_depth.measured_mismatch`'s: where a view's depth spans more than this around a projection, read
     its nearest pixel, not a blend across the silhouette (None: bilinear everywhere; with refine, 0.1 on the tabletop
     file: val scenes 40-49 PSNR +0.11 dB, models/slotlifter-tabletop.run/session42/refine-edge-val40-49.txt)."""
+    mesh_span: float | None = None
+    """Where a ray passes through a source view's measured depth taken as a surface (`measured_depth.mesh_crossing`: a
+    bilinear patch on each 2x2 quad of pixels whose depths lie within a factor 1 + this of each other, none across a
+    silhouette), take the nearest such crossing among the points searched instead (None: off)."""
     refine: bool = False
     """Move the found point between its neighbours on the ray to where the mismatch, V-shaped about the surface,
     would be zero (`measured_depth._refined_offset`): the search's step alone leaves it up to half a step off
     (alone, on the tabletop file: val scenes 40-49 PSNR +0.014 dB)."""
 
     def __post_init__(self) -> None:
-        for name in ("window", "tolerance", "step", "free_space_margin", "agreement", "depth_edge"):
+        for name in ("window", "tolerance", "step", "free_space_margin", "agreement", "depth_edge", "mesh_span"):
             if getattr(self, name) is not None and not getattr(self, name) > 0:
                 raise ValueError(f"SurfaceSearch.{name} must be positive, got {getattr(self, name)}")
         if self.free_space_neighbourhood not in (2, 3):

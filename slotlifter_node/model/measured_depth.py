@@ -127,7 +127,10 @@ def measured_surface_distance(
     object and what lies behind it, on neither. chunk_size: rays searched at once (each tests
     2 * window / step points in every view). best_match: of the nearest run of such points, take
     the one whose z-depth lies closest to what a view measured, not the run's first (which lies
-    up to `search.tolerance` in front of the surface: enough to blur texture read there).
+    up to `search.tolerance` in front of the surface: enough to blur texture read there). With
+    `search.mesh_span`, a ray that passes through a source view's depth mesh among those points takes
+    the nearest such crossing instead (`mesh_crossing`): the band's test, read across a silhouette,
+    finds surfaces in the air beside it that no mesh has.
     """
     if origins.shape[1] > chunk_size:
         parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
@@ -147,7 +150,55 @@ def measured_surface_distance(
     distance = distances.gather(-1, pick)[..., 0]
     if search.refine:
         distance = distance + _refined_offset(mismatch, pick, step)
-    return torch.where(found, distance, rendered), found
+    distance = torch.where(found, distance, rendered)
+    if search.mesh_span is not None:
+        crossing, crossed = mesh_crossing(origins, directions, distances, source, search.mesh_span)
+        distance, found = torch.where(crossed, crossing, distance), found | crossed
+    return distance, found
+
+
+def mesh_crossing(origins: Tensor, directions: Tensor, distances: Tensor, source: SourceViews, span: float) -> tuple[Tensor, Tensor]:
+    """Where rays first pass through a source view's measured depth taken as a surface: each 2x2 quad of pixel
+    centres whose measured z-depths lie within a factor (1 + span) of each other is a bilinear patch; a quad across a
+    silhouette (or a hole) is none, so no surface hangs between an object and the table behind it.
+
+    origins, directions [B, N, 3]; distances [B, N, S] increasing along each ray, the points tested. A ray crosses
+    view v's surface between two neighbouring points where the first lies in front of it and the second behind, both
+    on patches that join (their depths within the factor). Returns the distance [B, N] of the nearest crossing of
+    any view (linear between the two points) and crossed [B, N] bool (the distance is 0 where not)."""
+    points = origins[:, :, None] + directions[:, :, None] * distances[..., None]  # [B, N, S, 3]
+    behind, on_patch, surface = _patch_offset(points.flatten(1, 2), source, span)  # [B, V, N*S] each
+    behind, on_patch, surface = (x.unflatten(-1, distances.shape[1:]) for x in (behind, on_patch, surface))
+    joined = (surface[..., 1:] - surface[..., :-1]).abs() <= span * torch.minimum(surface[..., 1:], surface[..., :-1])
+    crosses = on_patch[..., :-1] & on_patch[..., 1:] & joined & (behind[..., :-1] <= 0) & (behind[..., 1:] > 0)  # [B, V, N, S-1]
+    before, after = behind[..., :-1], behind[..., 1:]
+    fraction = (-before / (after - before).clamp_min(1e-12)).clamp(0.0, 1.0)
+    at = distances[:, None, :, :-1] + fraction * (distances[:, None, :, 1:] - distances[:, None, :, :-1])
+    nearest = at.masked_fill(~crosses, float("inf")).amin(dim=-1).amin(dim=1)  # [B, N]
+    crossed = nearest.isfinite()
+    return torch.where(crossed, nearest, torch.zeros_like(nearest)), crossed
+
+
+def _patch_offset(points: Tensor, source: SourceViews, span: float) -> tuple[Tensor, Tensor, Tensor]:
+    """points [B, M, 3] -> how far behind view v's measured surface each lies (z-depth minus the bilinear depth of the
+    quad of pixel centres around its projection) [B, V, M], whether that quad is a patch (in the image, every corner
+    measured, the corners' depths within a factor 1 + span) [B, V, M], and that depth [B, V, M]."""
+    depth = _measured_depth(source).to(points.dtype)  # [B, V, H, W]
+    height, width = source.image_size
+    uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, M, 2], [B, V, M]
+    x, y = uv[..., 0] - 0.5, uv[..., 1] - 0.5  # pixel-centre coordinates
+    col, row = x.floor(), y.floor()
+    inside = (z > 0) & (col >= 0) & (col <= width - 2) & (row >= 0) & (row <= height - 2) & source.view_mask[..., None]
+    col, row = col.clamp(0, width - 2).long(), row.clamp(0, height - 2).long()
+    flat = depth.flatten(2)  # [B, V, H*W]
+    corner = [flat.gather(-1, (row + dr) * width + col + dc) for dr in (0, 1) for dc in (0, 1)]  # top-left, top-right, ...
+    low = torch.stack(corner).amin(dim=0)
+    high = torch.stack(corner).amax(dim=0)
+    on_patch = inside & low.isfinite() & high.isfinite() & (high <= (1.0 + span) * low)
+    fx, fy = x - col, y - row
+    surface = (corner[0] * (1 - fx) + corner[1] * fx) * (1 - fy) + (corner[2] * (1 - fx) + corner[3] * fx) * fy
+    surface = surface.masked_fill(~on_patch, 0.0)
+    return z - surface, on_patch, surface
 
 
 def _refined_offset(mismatch: Tensor, pick: Tensor, step: float) -> Tensor:

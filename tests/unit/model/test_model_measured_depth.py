@@ -21,6 +21,7 @@ from slotlifter_node.model.measured_depth import (
     measured_mismatch,
     measured_occlusion,
     measured_surface_distance,
+    mesh_crossing,
     unseen_by_sources,
 )
 from slotlifter_node.model.lifting import sample_views
@@ -342,6 +343,50 @@ def test_depth_edge_leaves_a_hole_s_rim_unmeasured():
     assert measured_mismatch(edge, source, depth_edge=0.1)[1].item() == pytest.approx(1.0)
 
 
+def _ray_between(source, start: tuple[float, float, float], end: tuple[float, float, float]):
+    """The ray from view 0's point at (row, col, z-depth) `start` through its point at `end`: origins, directions
+    [1, 1, 3] and the distance from one to the other."""
+    a = _points_through_pixel(source, start[0], start[1], torch.tensor([start[2]]))
+    b = _points_through_pixel(source, end[0], end[1], torch.tensor([end[2]]))
+    length = (b - a).norm().item()
+    return a, (b - a) / length, length
+
+
+@pytest.mark.parametrize("end", [(8.0, 12.0), (5.3, 9.7)])
+def test_a_ray_crosses_the_measured_depth_mesh_where_it_meets_the_surface(end):
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    origins, directions, length = _ray_between(source, (8.0, 4.0, 1.0), (*end, 3.0))  # oblique, to a point on the plane
+    distances = torch.arange(0.0, 2.0 * length, 0.05)[None, None]  # steps that miss the surface itself
+    crossing, crossed = mesh_crossing(origins, directions, distances, source, span=0.03)
+    assert crossed.all()
+    assert crossing.item() == pytest.approx(length, abs=1e-4)
+
+
+def test_no_mesh_hangs_across_a_silhouette_where_a_bilinear_read_finds_a_surface_in_the_air():
+    """Columns left of 8 measured 2, the rest 3: the ray of the point between columns 7 and 8 passes, bilinearly,
+    a surface at z-depth 2.5 that no object has; as a mesh that quad is none, and the ray through column 3 meets 2."""
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[:, :8] = 2.0
+    source = _one_view_with_depth(depth)
+    distances = torch.arange(0.0, 4.0, 0.01)[None, None]
+    origins, directions, _ = _ray_along_pixel(source, 8, 7.5)
+    assert not mesh_crossing(origins, directions, distances, source, span=0.03)[1].any()
+    origins, directions, per_unit_z = _ray_along_pixel(source, 8, 3)
+    crossing, crossed = mesh_crossing(origins, directions, distances, source, span=0.03)
+    assert crossed.all() and crossing.item() == pytest.approx(1.0 * per_unit_z, abs=1e-4)  # from z-depth 1 to 2
+
+
+def test_the_surface_search_takes_the_mesh_crossing_where_a_ray_has_one():
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    origins, directions, per_unit_z = _ray_along_pixel(source, 8, 8)
+    surface = 2.0 * per_unit_z
+    rendered = torch.tensor([[surface - 0.3]])
+    banded, _ = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch())
+    meshed, found = measured_surface_distance(origins, directions, rendered, source, SurfaceSearch(mesh_span=0.03))
+    assert banded.item() < surface - SurfaceSearch.step / 2  # the band's first candidate, in front of the surface
+    assert found.all() and meshed.item() == pytest.approx(surface, abs=1e-4)
+
+
 def test_the_best_match_is_taken_within_the_nearest_run_of_candidates_only():
     candidate = torch.tensor([[[False, True, True, False, True, True]]])
     mismatch = torch.tensor([[[0.0, 0.5, 0.4, 0.0, 0.1, 0.0]]])
@@ -526,6 +571,6 @@ def test_surface_source_mean_needs_surface_colour_and_a_share_in_0_1():
 
 
 def test_a_search_setting_out_of_range_is_refused_by_name():
-    for name in ("tolerance", "step", "depth_edge"):
+    for name in ("tolerance", "step", "depth_edge", "mesh_span"):
         with pytest.raises(ValueError, match=f"SurfaceSearch.{name}"):
             SurfaceSearch(**{name: 0.0})
