@@ -136,9 +136,8 @@ def measured_surface_distance(
         parts = [measured_surface_distance(origins[:, i : i + chunk_size], directions[:, i : i + chunk_size], rendered[:, i : i + chunk_size],
                                            source, search, chunk_size, best_match=best_match) for i in range(0, origins.shape[1], chunk_size)]
         return torch.cat([distance for distance, _ in parts], dim=1), torch.cat([found for _, found in parts], dim=1)
-    window, step = search.window, search.step
-    offsets = torch.arange(-window, window + step / 2, step, dtype=rendered.dtype, device=rendered.device)
-    distances = (rendered[..., None] + offsets).clamp_min(0.0)  # [B, N, S]
+    step = search.step
+    distances = searched_distances(rendered, search)  # [B, N, S]
     points = (origins[:, :, None] + directions[:, :, None] * distances[..., None]).flatten(1, 2)  # [B, N*S, 3]
     mismatch = measured_mismatch(points, source, depth_edge=search.depth_edge)[1].min(dim=1).values  # [B, N*S] the best view's
     candidate = ((mismatch < search.tolerance) & ~measured_free_space(points, source, search.free_space_margin, search.free_space_neighbourhood)).unflatten(1, distances.shape[1:])
@@ -155,6 +154,13 @@ def measured_surface_distance(
         crossing, crossed = mesh_crossing(origins, directions, distances, source, search.mesh_span)
         distance, found = torch.where(crossed, crossing, distance), found | crossed
     return distance, found
+
+
+def searched_distances(rendered: Tensor, search: SurfaceSearch) -> Tensor:
+    """rendered [B, N] -> the distances [B, N, S] `measured_surface_distance` tests along each ray: `search.window`
+    either side of the rendered one in steps of `search.step`, none behind the ray's origin."""
+    offsets = torch.arange(-search.window, search.window + search.step / 2, search.step, dtype=rendered.dtype, device=rendered.device)
+    return (rendered[..., None] + offsets).clamp_min(0.0)
 
 
 def mesh_crossing(origins: Tensor, directions: Tensor, distances: Tensor, source: SourceViews, span: float) -> tuple[Tensor, Tensor]:

@@ -28,6 +28,8 @@ from slotlifter_node.model.measured_depth import (
     measured_free_space,
     measured_occlusion,
     measured_surface_distance,
+    mesh_crossing,
+    searched_distances,
     unseen_by_sources,
 )
 from slotlifter_node.model.render import (
@@ -247,15 +249,20 @@ class SlotLifter(nn.Module):
     def _measured_surface(self, rays: Rays, rendered: RenderOutput, source: SourceViews) -> tuple[Tensor, Tensor]:
         """Where the measured surface lies along each ray for the colour (`decoder.surface_search`, best match, from
         the rendered depth; on the rays rendered as background, `decoder.background_free_space_neighbourhood`'s search
-        where it finds one): distance [B, R] and found [B, R]."""
+        where it finds one; the nearest depth-mesh crossing over both where `surface_search.mesh_span` is set):
+        distance [B, R] and found [B, R]."""
         settings = self.config.decoder
-        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, settings.surface_search, best_match=True)
-        if settings.background_free_space_neighbourhood is None:
-            return distance, found
-        search = dataclasses.replace(settings.surface_search, free_space_neighbourhood=settings.background_free_space_neighbourhood)
-        on_table, found_there = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, search, best_match=True)
-        use = found_there & (rendered.slot_probs[..., BACKGROUND_SLOT - 1] > 0.5)  # slot_probs leave the empty slot out
-        return torch.where(use, on_table, distance), found | use
+        search = dataclasses.replace(settings.surface_search, mesh_span=None)  # the crossing once, below, for both searches
+        distance, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, search, best_match=True)
+        if settings.background_free_space_neighbourhood is not None:
+            on_table, found_there = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source,
+                                                              dataclasses.replace(search, free_space_neighbourhood=settings.background_free_space_neighbourhood), best_match=True)
+            use = found_there & (rendered.slot_probs[..., BACKGROUND_SLOT - 1] > 0.5)  # slot_probs leave the empty slot out
+            distance, found = torch.where(use, on_table, distance), found | use
+        if settings.surface_search.mesh_span is not None:
+            crossing, crossed = mesh_crossing(rays.origins, rays.directions, searched_distances(rendered.depth, search), source, settings.surface_search.mesh_span)
+            distance, found = torch.where(crossed, crossing, distance), found | crossed
+        return distance, found
 
     def _decode(
         self,

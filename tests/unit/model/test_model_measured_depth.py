@@ -127,6 +127,31 @@ def test_the_rays_rendered_as_background_take_the_search_with_the_background_nei
     assert torch.equal(found_any[0], found[0] | use)
 
 
+def test_the_colour_search_takes_the_mesh_crossing_over_both_of_its_searches():
+    """With surface_search.mesh_span and the background neighbourhood, the model crosses the meshes once and lets the
+    crossing win over either search's surface, as each search with the mesh would (and finds what none of them does)."""
+    depth = torch.full((1, 2, 32, 32), 2.5)
+    depth[0, 0, :, :14] = 2.0
+    source = dataclasses.replace(random_source(1, 2), depth=depth)
+    config = tiny_config()
+    search = dataclasses.replace(config.decoder.surface_search, mesh_span=0.03)
+    decoder = dataclasses.replace(config.decoder, background_free_space_neighbourhood=2, surface_search=search)
+    model = SlotLifter(dataclasses.replace(config, decoder=decoder)).eval()
+    rays = rays_of_view(source, 0)
+    background = torch.arange(rays.origins.shape[1]) % 2 == 0
+    probs = torch.where(background[:, None], torch.tensor([0.9, 0.05, 0.05]), torch.tensor([0.1, 0.8, 0.1]))[None]
+    rendered = RenderOutput(rgb=None, depth=torch.full(rays.origins.shape[:2], 2.4), opacity=torch.ones(rays.origins.shape[:2]), slot_probs=probs)
+    meshed, found = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, search, best_match=True)
+    sharp, found_sharp = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source,
+                                                   dataclasses.replace(search, free_space_neighbourhood=2), best_match=True)
+    use = background & found_sharp[0]
+    distance, found_any = model._measured_surface(rays, rendered, source)
+    torch.testing.assert_close(distance[0], torch.where(use, sharp[0], meshed[0]))
+    assert torch.equal(found_any[0], found[0] | use)
+    banded, _ = measured_surface_distance(rays.origins, rays.directions, rendered.depth, source, dataclasses.replace(search, mesh_span=None), best_match=True)
+    assert ((banded - meshed).abs() > 1e-4).any()  # the mesh changed some rays' surface
+
+
 def test_a_background_free_space_neighbourhood_other_than_2_or_3_is_refused():
     with pytest.raises(ValueError, match="free_space_neighbourhood must be 2 or 3"):
         dataclasses.replace(tiny_config().decoder, background_free_space_neighbourhood=4)
