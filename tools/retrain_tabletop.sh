@@ -70,6 +70,6 @@ export_stage "$runs/objrays-colour/checkpoints/step_0000250.pt" session43/ship.y
 # stage 10 (shipped): a tenth of the rays on the borders of touching objects, then the colour path
 stage edges 1500 session44/edges10-ft.yaml "$runs/stage9.pt" labels
 stage edges-colour 250 session44/colour-edges10.yaml "$runs/edges/checkpoints/step_0001500.pt"
-export_stage "$runs/edges-colour/checkpoints/step_0000250.pt" session58/ship.yaml "$runs/slotlifter-tabletop.pt"
+export_stage "$runs/edges-colour/checkpoints/step_0000250.pt" session59/ship.yaml "$runs/slotlifter-tabletop.pt"
 $run slotlifter eval --checkpoint "$runs/slotlifter-tabletop.pt" --data "$data" --split test --points-per-ray 64 \
     --no-source-colour --out "$runs/eval-test" --resume
