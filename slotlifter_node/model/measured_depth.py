@@ -176,8 +176,8 @@ def mesh_crossing(origins: Tensor, directions: Tensor, distances: Tensor, source
     behind, on_patch, surface = _patch_offset(points.flatten(1, 2), source, span)  # [B, V, N*S] each
     behind, on_patch, surface = (x.unflatten(-1, distances.shape[1:]) for x in (behind, on_patch, surface))
     joined = (surface[..., 1:] - surface[..., :-1]).abs() <= span * torch.minimum(surface[..., 1:], surface[..., :-1])
-    crosses = on_patch[..., :-1] & on_patch[..., 1:] & joined & (behind[..., :-1] <= 0) & (behind[..., 1:] > 0)  # [B, V, N, S-1]
     before, after = behind[..., :-1], behind[..., 1:]
+    crosses = on_patch[..., :-1] & on_patch[..., 1:] & joined & (before <= 0) & (after > 0)  # [B, V, N, S-1]
     fraction = (-before / (after - before).clamp_min(1e-12)).clamp(0.0, 1.0)
     at = distances[:, None, :, :-1] + fraction * (distances[:, None, :, 1:] - distances[:, None, :, :-1])
     nearest = at.masked_fill(~crosses, float("inf")).amin(dim=-1).amin(dim=1)  # [B, N]
@@ -198,8 +198,7 @@ def _patch_offset(points: Tensor, source: SourceViews, span: float) -> tuple[Ten
     col, row = col.clamp(0, width - 2).long(), row.clamp(0, height - 2).long()
     flat = depth.flatten(2)  # [B, V, H*W]
     corner = [flat.gather(-1, (row + dr) * width + col + dc) for dr in (0, 1) for dc in (0, 1)]  # top-left, top-right, ...
-    low = torch.stack(corner).amin(dim=0)
-    high = torch.stack(corner).amax(dim=0)
+    low, high = torch.stack(corner).aminmax(dim=0)
     on_patch = inside & low.isfinite() & high.isfinite() & (high <= (1.0 + span) * low)
     fx, fy = x - col, y - row
     surface = (corner[0] * (1 - fx) + corner[1] * fx) * (1 - fy) + (corner[2] * (1 - fx) + corner[3] * fx) * fy

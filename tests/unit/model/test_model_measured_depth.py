@@ -401,6 +401,17 @@ def test_no_mesh_hangs_across_a_silhouette_where_a_bilinear_read_finds_a_surface
     assert crossed.all() and crossing.item() == pytest.approx(1.0 * per_unit_z, abs=1e-4)  # from z-depth 1 to 2
 
 
+def test_no_mesh_covers_a_quad_with_a_pixel_that_measured_nothing():
+    depth = torch.full((SIZE, SIZE), 3.0)
+    depth[8, 8] = float("nan")
+    source = _one_view_with_depth(depth)
+    distances = torch.arange(0.0, 4.0, 0.01)[None, None]
+    origins, directions, _ = _ray_along_pixel(source, 8, 8)  # every quad around this pixel has it as a corner
+    assert not mesh_crossing(origins, directions, distances, source, span=0.03)[1].any()
+    origins, directions, _ = _ray_along_pixel(source, 4, 4)
+    assert mesh_crossing(origins, directions, distances, source, span=0.03)[1].all()
+
+
 def test_the_surface_search_takes_the_mesh_crossing_where_a_ray_has_one():
     source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
     origins, directions, per_unit_z = _ray_along_pixel(source, 8, 8)
