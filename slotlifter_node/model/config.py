@@ -135,10 +135,11 @@ class SurfaceSearch:
     """Where a ray passes through a source view's measured depth taken as a surface (`measured_depth.mesh_crossing`: a
     bilinear patch on each 2x2 quad of pixels whose depths lie within a factor 1 + this of each other, none across a
     silhouette), take the nearest such crossing among the points searched instead (None: off). On the tabletop file,
-    0.03: val scenes 40-49 PSNR +0.20 dB, 50-59 +0.35, test +0.27 (the seen table +0.9, the objects -0.8 on 40-49: each
-    object's mesh stops half a pixel inside its silhouette; crossings counted from either side of a patch, as open3d's
-    ray-triangle trial that chose 0.03 does, +0.40 on 40-49, not shipped yet); 0.01 / 0.05 / 0.1 on 40-49: -0.73 / +0.24 / -0.20, a slanted surface's quads
-    fail a tight span, the foot of an object against the table passes a loose one (models/slotlifter-tabletop.md, session 59)."""
+    0.03, crossings counted from either side of a patch (session 60): val scenes 40-49 PSNR +0.40 dB, 50-59 +0.50, test
+    +0.35 (from in front only, session 59: +0.20, +0.35, +0.27; on 40-49 the seen table +0.9, the objects -0.8, each
+    object's mesh stopping half a pixel inside its silhouette); 0.01 / 0.05 / 0.1 on 40-49, from in front only: -0.73 /
+    +0.24 / -0.20, a slanted surface's quads fail a tight span, the foot of an object against the table passes a loose
+    one (models/slotlifter-tabletop.md, sessions 59-60)."""
     refine: bool = False
     """Move the found point between its neighbours on the ray to where the mismatch, V-shaped about the surface,
     would be zero (`measured_depth._refined_offset`): the search's step alone leaves it up to half a step off

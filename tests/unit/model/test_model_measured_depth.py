@@ -387,6 +387,17 @@ def test_a_ray_crosses_the_measured_depth_mesh_where_it_meets_the_surface(end):
     assert crossing.item() == pytest.approx(length, abs=1e-4)
 
 
+def test_a_ray_from_behind_the_measured_depth_mesh_crosses_it_on_the_way_out():
+    """A ray that starts in the shadow of view 0's surface (z-depth 5, behind the plane at 3) and comes out towards
+    the camera (to z-depth 1) meets the surface where its z-depth passes 3, half way."""
+    source = _one_view_with_depth(torch.full((SIZE, SIZE), 3.0))
+    origins, directions, length = _ray_between(source, (8.0, 4.0, 5.0), (8.0, 12.0, 1.0))
+    distances = torch.arange(0.0, length, 0.05)[None, None]
+    crossing, crossed = mesh_crossing(origins, directions, distances, source, span=0.03)
+    assert crossed.all()
+    assert crossing.item() == pytest.approx(length / 2, abs=1e-4)
+
+
 def test_no_mesh_hangs_across_a_silhouette_where_a_bilinear_read_finds_a_surface_in_the_air():
     """Columns left of 8 measured 2, the rest 3: the ray of the point between columns 7 and 8 passes, bilinearly,
     a surface at z-depth 2.5 that no object has; as a mesh that quad is none, and the ray through column 3 meets 2."""
