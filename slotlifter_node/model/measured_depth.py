@@ -169,17 +169,18 @@ def mesh_crossing(origins: Tensor, directions: Tensor, distances: Tensor, source
     silhouette (or a hole) is none, so no surface hangs between an object and the table behind it.
 
     origins, directions [B, N, 3]; distances [B, N, S] increasing along each ray, the points tested. A ray crosses
-    view v's surface between two neighbouring points that lie on opposite sides of it (either way: a target ray that
-    starts in the shadow v's surface casts comes out through it), both on patches that join (their depths within the factor). Returns the distance [B, N] of the nearest crossing of
-    any view (linear between the two points) and crossed [B, N] bool (the distance is 0 where not)."""
+    view v's surface between two neighbouring points that lie on opposite sides of it (either way: a novel ray that
+    starts in the shadow v's surface casts comes out through it), both on patches that join (their depths within the
+    factor). Returns the distance [B, N] of the nearest crossing of any view (linear between the two points) and
+    crossed [B, N] bool (the distance is 0 where not)."""
     points = origins[:, :, None] + directions[:, :, None] * distances[..., None]  # [B, N, S, 3]
     behind, on_patch, surface = _patch_offset(points.flatten(1, 2), source, span)  # [B, V, N*S] each
     behind, on_patch, surface = (x.unflatten(-1, distances.shape[1:]) for x in (behind, on_patch, surface))
     joined = (surface[..., 1:] - surface[..., :-1]).abs() <= span * torch.minimum(surface[..., 1:], surface[..., :-1])
     before, after = behind[..., :-1], behind[..., 1:]
     crosses = on_patch[..., :-1] & on_patch[..., 1:] & joined & ((before <= 0) != (after <= 0))  # [B, V, N, S-1]
-    step = before - after
-    fraction = (before / torch.where(step.abs() > 1e-12, step, torch.ones_like(step))).clamp(0.0, 1.0)
+    drop = before - after
+    fraction = (before / torch.where(drop.abs() > 1e-12, drop, torch.ones_like(drop))).clamp(0.0, 1.0)
     at = distances[:, None, :, :-1] + fraction * (distances[:, None, :, 1:] - distances[:, None, :, :-1])
     nearest = at.masked_fill(~crosses, float("inf")).amin(dim=-1).amin(dim=1)  # [B, N]
     crossed = nearest.isfinite()
