@@ -188,6 +188,18 @@ def print_trial_means(scores: dict[str, dict[str, list[float]]], start: int, sto
         print(line)
 
 
+def run_trial(name: str, checkpoint: Path, start: int, stop: int, data: Path = Path("data/tabletop-64")) -> None:
+    """Renders val scenes start..stop-1 as the code stands (a trial script patches it first) and prints a line
+    "SCENE NAME:PSNR" per scene, as session55/paired_psnr.py reads them, then the means by region."""
+    renderer = ModelRenderer(checkpoint, data, "val")
+    ids = read_dataset_index(data).splits["val"]
+    scores = {name: {column: [] for column in TRIAL_COLUMNS}}
+    for index in range(start, stop):
+        add_trial_row(scores[name], data, ids[index], read_scene_meta(scene_dir(data, ids[index])), renderer, index)
+        print(f"{ids[index]} {name}:{scores[name]['model_psnr'][-1]:.3f}", flush=True)
+    print_trial_means(scores, start, stop)
+
+
 def _view_row(ceiling: ViewCeiling, view: ViewImages, rendered: np.ndarray | None) -> dict[str, float]:
     row = {"ceiling_psnr": ceiling.psnr, "ceiling_psnr_seen": ceiling.psnr_seen}
     row |= {f"share_px_{name}": float(mask.mean()) for name, mask in ceiling.regions.items()}

@@ -191,6 +191,18 @@ def _patch_offset(points: Tensor, source: SourceViews, span: float) -> tuple[Ten
     """points [B, M, 3] -> how far behind view v's measured surface each lies (z-depth minus the bilinear depth of the
     quad of pixel centres around its projection) [B, V, M], whether that quad is a patch (in the image, every corner
     measured, the corners' depths within a factor 1 + span) [B, V, M], and that depth [B, V, M]."""
+    corner, fx, fy, inside, z = quad_corners(points, source)
+    low, high = torch.stack(corner).aminmax(dim=0)
+    on_patch = inside & low.isfinite() & high.isfinite() & (high <= (1.0 + span) * low)
+    surface = (corner[0] * (1 - fx) + corner[1] * fx) * (1 - fy) + (corner[2] * (1 - fx) + corner[3] * fx) * fy
+    surface = surface.masked_fill(~on_patch, 0.0)
+    return z - surface, on_patch, surface
+
+
+def quad_corners(points: Tensor, source: SourceViews) -> tuple[list[Tensor], Tensor, Tensor, Tensor, Tensor]:
+    """points [B, M, 3] -> the measured depths [B, V, M] of the 2x2 pixel centres around each projection (top-left,
+    top-right, bottom-left, bottom-right; NaN where unmeasured), the projection's place between them (fx, fy in [0, 1],
+    [B, V, M] each), whether the quad lies in the image in front of the camera [B, V, M], and the z-depth [B, V, M]."""
     depth = _measured_depth(source).to(points.dtype)  # [B, V, H, W]
     height, width = source.image_size
     uv, z = project_points(points, source.intrinsics, source.cam_to_world)  # [B, V, M, 2], [B, V, M]
@@ -199,13 +211,8 @@ def _patch_offset(points: Tensor, source: SourceViews, span: float) -> tuple[Ten
     inside = (z > 0) & (col >= 0) & (col <= width - 2) & (row >= 0) & (row <= height - 2) & source.view_mask[..., None]
     col, row = col.clamp(0, width - 2).long(), row.clamp(0, height - 2).long()
     flat = depth.flatten(2)  # [B, V, H*W]
-    corner = [flat.gather(-1, (row + dr) * width + col + dc) for dr in (0, 1) for dc in (0, 1)]  # top-left, top-right, ...
-    low, high = torch.stack(corner).aminmax(dim=0)
-    on_patch = inside & low.isfinite() & high.isfinite() & (high <= (1.0 + span) * low)
-    fx, fy = x - col, y - row
-    surface = (corner[0] * (1 - fx) + corner[1] * fx) * (1 - fy) + (corner[2] * (1 - fx) + corner[3] * fx) * fy
-    surface = surface.masked_fill(~on_patch, 0.0)
-    return z - surface, on_patch, surface
+    corner = [flat.gather(-1, (row + dr) * width + col + dc) for dr in (0, 1) for dc in (0, 1)]
+    return corner, x - col, y - row, inside, z
 
 
 def _refined_offset(mismatch: Tensor, pick: Tensor, step: float) -> Tensor:
