@@ -24,10 +24,16 @@ def add_parser(subparsers) -> None:
         "depth where they have none) (refined_* metrics)",
     )
     parser.add_argument(
-        "--surface-masks", action="store_true",
-        help="read every view's slot probabilities on a short segment around the surface the source views' measured depth "
-        "puts along its rays, inside the training's locality box, instead of along the whole ray (needs depth; "
-        "before any --refine-masks)",
+        "--surface-masks", nargs="?", const="all", choices=("all", "sources"), default=None,
+        help="read the slot probabilities on a short segment around the surface the source views' measured depth "
+        "puts along each ray, inside the training's locality box, instead of along the whole ray (needs depth; "
+        "before any --refine-masks): of every view (all, the default), or of the source views only, at their own "
+        "camera's depth (sources; the novel views stay on whole rays)",
+    )
+    parser.add_argument(
+        "--surface-box-floor", type=float, default=None,
+        help="with --surface-masks: the locality box's floor in model units (default: the training's; the model card "
+        "says which its numbers used)",
     )
     parser.add_argument(
         "--points-per-ray", type=int, default=None,
@@ -50,6 +56,8 @@ def run(args) -> int:
     from slotlifter_node.perception.surface_masks import SurfaceMasks
     from slotlifter_node.training.evaluate import EvalOptions, evaluate
 
+    if args.surface_box_floor is not None and args.surface_masks is None:
+        raise SystemExit("slotlifter eval: --surface-box-floor sets the box of --surface-masks; give --surface-masks too")
     render = None
     if args.rig is not None:
         # re-rendering a stored scene through another rig is the simulator's job
@@ -67,7 +75,7 @@ def run(args) -> int:
         chunk_size=args.chunk_size,
         refinement=MaskRefinement() if args.refine_masks else None,
         points_per_ray=args.points_per_ray,
-        surface_masks=SurfaceMasks() if args.surface_masks else None,
+        surface_masks=None if args.surface_masks is None else SurfaceMasks(box_floor=args.surface_box_floor, novel_views=args.surface_masks == "all"),
         source_colour=args.source_colour,
         resume=args.resume,
     )

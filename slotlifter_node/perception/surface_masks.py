@@ -47,6 +47,11 @@ class SurfaceMasks:
     `tabletop-small`'s lies 1 cm above the simulated table top)."""
     search: SurfaceSearch = SurfaceSearch()
     """How a view no camera took finds the measured surface along its rays."""
+    novel_views: bool = True
+    """Read the views no camera took at the surface `search` finds too; False leaves them on whole rays and reads the
+    segment only where a camera measured the surface. Why: the searched surface is off at exactly the silhouettes
+    NV-FG-ARI is decided on (the tabletop file, val scenes 40-69: NV-FG-ARI 0.878 on whole rays, 0.854 at the surface;
+    models/slotlifter-tabletop.md, session 61)."""
 
     def __post_init__(self) -> None:
         if not self.half_width > 0 or self.points < 1:

@@ -230,7 +230,8 @@ def score_scene(
     if surface is not None:
         measured = {view.name: measured_distance(view, p, source, surface.masks.search) for view, p in source_part + novel_part}
         source_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in source_part]
-        novel_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in novel_part]
+        if surface.masks.novel_views:
+            novel_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in novel_part]
         if refinement is not None and surface.masks.search != refinement.surface_search:
             measured = {}
     if refinement is not None:

@@ -222,6 +222,9 @@ def test_eval_reads_the_masks_at_the_measured_surface(straight_run, data_dir, tm
     assert json.loads((tmp_path / "eval" / "report.json").read_text())["surface_masks"]["half_width"] == SurfaceMasks().half_width
     with pytest.raises(ValueError, match="another evaluation.*surface_masks"):
         evaluate(replace(options, surface_masks=None, resume=True))
+    sources_only = evaluate(EvalOptions(checkpoint=checkpoint, data=data_dir, surface_masks=SurfaceMasks(novel_views=False))).scenes[0]
+    assert (sources_only.ari, sources_only.fg_ari) == (at_surface.ari, at_surface.fg_ari)  # source views at their depth
+    assert (sources_only.nv_ari, sources_only.nv_fg_ari) == (own.nv_ari, own.nv_fg_ari)  # novel views on whole rays
 
 
 def test_refined_scoring_of_a_few_views_is_refused():
