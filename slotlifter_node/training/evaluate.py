@@ -228,7 +228,9 @@ def score_scene(
     novel_part = [(view, render_view(model, encoding, view, near, far, chunk_size)) for view in novel_views]
     measured = {}  # view name -> its `measured_distance`, with surface.masks.search
     if surface is not None:
-        measured = {view.name: measured_distance(view, p, source, surface.masks.search) for view, p in source_part + novel_part}
+        # a novel view left on whole rays needs no search (refinement runs its own where it needs one)
+        read_at_surface = source_part + (novel_part if surface.masks.novel_views else [])
+        measured = {view.name: measured_distance(view, p, source, surface.masks.search) for view, p in read_at_surface}
         source_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in source_part]
         if surface.masks.novel_views:
             novel_part = [(view, at_measured_surface(surface, encoding, view, p, *measured[view.name], chunk_size)) for view, p in novel_part]
