@@ -8,7 +8,6 @@ sys.path.insert(0, "tools")
 from psnr_ceiling import ModelRenderer
 import psnr_ceiling as pc
 import slotlifter_node.model.slotlifter as sl
-import slotlifter_node.model.measured_depth as md
 from slotlifter_node.data.format import read_dataset_index, read_scene_meta, read_view, scene_dir
 from slotlifter_node.training.evaluate import render_view
 data = Path("data/tabletop-64")
@@ -20,7 +19,7 @@ def cross(*a):
     d, c = orig_cross(*a); rec.setdefault("crossed", []).append(c[0]); return d, c
 orig_surface = sl.SlotLifter._measured_surface
 def surf(self, rays, rendered, source):
-    d, f = orig_surface(self, rays, rendered, source); rec.setdefault("dist", []).append(d[0]); rec.setdefault("found", []).append(f[0]); return d, f
+    d, f = orig_surface(self, rays, rendered, source); rec.setdefault("dist", []).append(d[0]); return d, f
 sl.mesh_crossing = cross; sl.SlotLifter._measured_surface = surf
 ids = read_dataset_index(data).splits["val"]
 # why: the mesh crossing (sessions 59-60) should find the table there; a surface in front is a skirt or the object
